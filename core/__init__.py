@@ -1,0 +1,44 @@
+"""Directional-field processing on triangle meshes, with numpy and scipy only.
+
+The numerical core of Directional Fields for Blender. It imports no Blender module
+and refers to its own modules only relatively, so it runs bundled inside the
+extension and standalone in scripts and tests. Array conventions are stated in
+:mod:`.trimesh` and :mod:`.tangent_bundle`.
+"""
+
+from .combing import CutMesh, combing, cut_mesh_with_field_singularities, cut_mesh_with_singularities
+from .errors import (
+    DegenerateFaceError,
+    DirectionalError,
+    FieldError,
+    FileFormatError,
+    MeshError,
+    NonManifoldError,
+    NonOrientableError,
+    OrientationError,
+    UnsupportedError,
+)
+from .field import CartesianField
+from .field_io import (
+    read_dmat,
+    read_matching,
+    read_raw_field,
+    read_singularities,
+    write_matching,
+    write_raw_field,
+    write_singularities,
+)
+from .matching import curl, curl_matching, effort_to_indices, principal_matching
+from .mesh_io import PolygonMesh, read_mesh, write_mesh
+from .representations import (
+    polyvector_to_raw,
+    power_to_raw,
+    raw_to_polyvector,
+    raw_to_power,
+    rotation_to_raw,
+)
+from .tangent_bundle import FaceTangentBundle, TangentBundle
+from .trimesh import TriMesh
+from .vertex_bundle import VertexTangentBundle
+
+__version__ = "0.1.0"

@@ -1,0 +1,42 @@
+"""Exception types raised by the numerical core.
+
+Every error the core raises on bad input derives from :class:`DirectionalError`,
+so that callers (the Blender operators, scripts) can catch one type and show the
+message to a person. Messages say what is wrong and, where possible, where.
+"""
+
+
+class DirectionalError(Exception):
+    """Base class of every error raised by the core on bad input."""
+
+
+class MeshError(DirectionalError):
+    """The mesh cannot be used (empty, out-of-range indices, NaN coordinates...)."""
+
+
+class NonManifoldError(MeshError):
+    """An edge has more than two faces, or the faces around a vertex form several fans."""
+
+
+class OrientationError(MeshError):
+    """Neighbouring faces disagree on their orientation, though the surface is orientable."""
+
+
+class NonOrientableError(MeshError):
+    """The surface cannot be oriented consistently (a Moebius strip, a Klein bottle...)."""
+
+
+class DegenerateFaceError(MeshError):
+    """A face repeats a vertex or has (numerically) zero area."""
+
+
+class FileFormatError(DirectionalError):
+    """A file could not be parsed; the message names the file and the line."""
+
+
+class FieldError(DirectionalError):
+    """A field does not fit the tangent bundle or the operation asked for."""
+
+
+class UnsupportedError(DirectionalError):
+    """The operation is not defined for this tangent bundle or field type."""

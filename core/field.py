@@ -1,0 +1,107 @@
+"""Cartesian directional fields on a tangent bundle."""
+
+from dataclasses import dataclass, replace
+from typing import Optional
+
+import numpy as np
+
+from .errors import FieldError
+from .representations import polyvector_to_raw, power_to_raw
+
+FIELD_KINDS = ("raw", "power", "polyvector")
+
+
+@dataclass(frozen=True, eq=False)
+class CartesianField:
+    """A directional field in one of the Cartesian representations.
+
+    Attributes
+    ----------
+    bundle : TangentBundle
+    N : int
+        Number of vectors per tangent space.
+    kind : {"raw", "power", "polyvector"}
+    data : complex128 array
+        (n_spaces, N) for raw and PolyVector fields, (n_spaces,) for power fields.
+    matching : (nA,) int64 or None
+        Vector k in ``adjacency[a, 0]`` maps to vector ``(k + matching[a]) % N`` in
+        ``adjacency[a, 1]``.
+    effort : (nA,) float64 or None
+        Sum over the N vectors of the rotation angle from the transported vector to its match.
+    cycle_indices : (n_cycles,) int64 or None
+        Index numerator of every cycle of the bundle (index = numerator / N).
+    sing_local_cycles : (k,) int64 or None
+        Mesh elements (vertices for face bundles, faces for vertex bundles) of the local
+        cycles with non-zero index.
+    sing_indices : (k,) int64 or None
+        Their index numerators.
+    """
+
+    bundle: object
+    N: int
+    kind: str
+    data: np.ndarray
+    matching: Optional[np.ndarray] = None
+    effort: Optional[np.ndarray] = None
+    cycle_indices: Optional[np.ndarray] = None
+    sing_local_cycles: Optional[np.ndarray] = None
+    sing_indices: Optional[np.ndarray] = None
+
+    def __post_init__(self):
+        if self.kind not in FIELD_KINDS:
+            raise FieldError(f"Unknown field kind '{self.kind}'; expected one of {FIELD_KINDS}.")
+        if int(self.N) < 1:
+            raise FieldError(f"N must be at least 1, got {self.N}.")
+        data = self.bundle.check_field_shape(np.asarray(self.data, dtype=np.complex128))
+        expected = (self.bundle.n_spaces,) if self.kind == "power" else (self.bundle.n_spaces, self.N)
+        if data.shape != expected:
+            raise FieldError(f"A {self.kind} field with N={self.N} needs shape {expected}, got {data.shape}.")
+        object.__setattr__(self, "data", data)
+        object.__setattr__(self, "N", int(self.N))
+
+    @classmethod
+    def from_raw(cls, bundle, raw):
+        raw = np.asarray(raw, dtype=np.complex128)
+        if raw.ndim != 2:
+            raise FieldError(f"A raw field needs shape (n_spaces, N), got {raw.shape}.")
+        return cls(bundle, raw.shape[1], "raw", raw)
+
+    @classmethod
+    def from_extrinsic(cls, bundle, vectors):
+        """vectors : (n_spaces, N, 3) float, e.g. from :func:`read_raw_field`."""
+        vectors = np.asarray(vectors, dtype=np.float64)
+        if vectors.ndim != 3 or vectors.shape[2] != 3:
+            raise FieldError(f"Extrinsic vectors need shape (n_spaces, N, 3), got {vectors.shape}.")
+        bundle.check_field_shape(vectors)
+        return cls.from_raw(bundle, bundle.to_intrinsic(np.arange(bundle.n_spaces), vectors))
+
+    @property
+    def raw(self):
+        """(n_spaces, N) complex128 raw vectors, converted if needed."""
+        if self.kind == "raw":
+            return self.data
+        if self.kind == "power":
+            return power_to_raw(self.data, self.N)
+        return polyvector_to_raw(self.data)
+
+    def to_raw(self):
+        return replace(self, kind="raw", data=self.raw)
+
+    def extrinsic(self):
+        """(n_spaces, N, 3) float64 extrinsic vectors."""
+        return self.bundle.to_extrinsic(np.arange(self.bundle.n_spaces), self.raw)
+
+    @property
+    def boundary_indices(self):
+        """(n_boundary_cycles,) int64 index numerators of the boundary loops."""
+        self._require_matching()
+        return self.cycle_indices[self.bundle.boundary_cycle_rows]
+
+    @property
+    def generator_indices(self):
+        self._require_matching()
+        return self.cycle_indices[self.bundle.generator_cycle_rows]
+
+    def _require_matching(self):
+        if self.cycle_indices is None:
+            raise FieldError("The field has no matching yet; call principal_matching first.")
