@@ -37,8 +37,19 @@ from .representations import (
     raw_to_power,
     rotation_to_raw,
 )
+from .sampling import poisson_disk_select, sample_poisson_disk, sample_uniform
+from .streamlines import Streamlines, trace_streamlines
 from .tangent_bundle import FaceTangentBundle, TangentBundle
 from .trimesh import TriMesh
 from .vertex_bundle import VertexTangentBundle
+from .visual import (
+    colormap_names,
+    direction_colors,
+    glyph_mesh,
+    glyph_spaces,
+    line_segments,
+    scalar_colors,
+    singularity_colors,
+)
 
 __version__ = "0.1.0"

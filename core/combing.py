@@ -103,14 +103,16 @@ def cut_mesh_with_singularities(mesh, singular_vertices):
     in_tree[tree_edge[tree_edge >= 0]] = True
     closing = ~in_tree
     terminal[EV[closing].ravel()] = True
-    # Components whose cut graph has no terminal: a genus-0 closed component without
-    # singularities. Cut a single edge so that it still opens into a disc.
+    # A closed genus-0 component with fewer than two terminals would get no cut (or one
+    # edge, which splits no vertex): cut a path of at least two edges from its root.
     comp = mesh.vertex_component
-    has_terminal = np.zeros(mesh.n_components, dtype=bool)
-    has_terminal[comp[terminal & mesh.is_referenced]] = True
-    for c in np.flatnonzero(~has_terminal):
-        e = candidate[np.flatnonzero(comp[EV[:, 0]] == c)[0]]
-        terminal[mesh.EV[e]] = True
+    n_terminals = np.bincount(comp[terminal & mesh.is_referenced], minlength=mesh.n_components)
+    if np.any(n_terminals <= 1):
+        depth = sum_to_root(tree_parent, np.ones(nV, dtype=np.int64))
+        for c in np.flatnonzero(n_terminals <= 1):
+            nodes = np.flatnonzero(comp == c)
+            terminal[nodes[tree_parent[nodes] < 0]] = True
+            terminal[nodes[np.argmax(depth[nodes])]] = True
 
     keep_tree = _edges_towards_terminals(tree_parent, terminal)
     keep = closing.copy()

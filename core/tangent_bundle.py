@@ -69,8 +69,14 @@ class TangentBundle:
         vectors = np.asarray(vectors, dtype=np.float64)
         bx, by = self.basis_x[spaces], self.basis_y[spaces]
         if vectors.ndim == 3:
-            bx, by = bx[:, None, :], by[:, None, :]
-        return np.sum(vectors * bx, axis=-1) + 1j * np.sum(vectors * by, axis=-1)
+            x = np.einsum("ikj,ij->ik", vectors, bx)
+            y = np.einsum("ikj,ij->ik", vectors, by)
+        else:
+            x = np.einsum("ij,ij->i", vectors, bx)
+            y = np.einsum("ij,ij->i", vectors, by)
+        out = np.empty(x.shape, dtype=np.complex128)
+        out.real, out.imag = x, y
+        return out
 
     def to_extrinsic(self, spaces, z):
         """Inverse of :meth:`to_intrinsic`: (k,) or (k, N) complex -> (k, 3) or (k, N, 3)."""
@@ -275,8 +281,9 @@ class FaceTangentBundle(TangentBundle):
         EV = mesh.EV
         g = sp.coo_matrix((weight, (EV[:, 0], EV[:, 1])), shape=(nV, nV)).tocsr()
         tree = minimum_spanning_tree(g).tocoo()
+        row, col = tree.row.astype(np.int64), tree.col.astype(np.int64)
         key = np.minimum(EV[:, 0], EV[:, 1]) * nV + np.maximum(EV[:, 0], EV[:, 1])
-        tree_key = np.minimum(tree.row, tree.col) * nV + np.maximum(tree.row, tree.col)
+        tree_key = np.minimum(row, col) * nV + np.maximum(row, col)
         return np.isin(key, tree_key)
 
     # ------------------------------------------------------- cochain complex

@@ -20,6 +20,8 @@ part in the topology: they are not counted in the Euler characteristic and
 belong to no component.
 """
 
+from functools import cached_property
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
@@ -341,47 +343,55 @@ class TriMesh:
         return int(self.component_genera().sum())
 
     # -------------------------------------------------------------- geometry
-    @property
-    def face_normals(self):
-        """(nF, 3) float64 unit normals."""
-        n = self._cross
-        return n / np.linalg.norm(n, axis=1, keepdims=True)
-
-    @property
-    def face_areas(self):
-        """(nF,) float64."""
-        return 0.5 * np.linalg.norm(self._cross, axis=1)
-
-    @property
+    # Computed once and cached; the arrays are read-only.
+    @cached_property
     def _cross(self):
         V, F = self.V, self.F
-        return np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        return _readonly(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]))
 
-    @property
+    @cached_property
+    def _double_areas(self):
+        c = self._cross
+        return _readonly(np.sqrt(np.einsum("ij,ij->i", c, c)))
+
+    @cached_property
+    def face_normals(self):
+        """(nF, 3) float64 unit normals."""
+        return _readonly(self._cross / self._double_areas[:, None])
+
+    @cached_property
+    def face_areas(self):
+        """(nF,) float64."""
+        return _readonly(0.5 * self._double_areas)
+
+    @cached_property
     def barycenters(self):
         """(nF, 3) float64."""
-        return self.V[self.F].mean(axis=1)
+        V, F = self.V, self.F
+        return _readonly((V[F[:, 0]] + V[F[:, 1]] + V[F[:, 2]]) / 3.0)
 
-    @property
+    @cached_property
     def vertex_normals(self):
         """(nV, 3) float64 area-weighted unit normals (zero for unreferenced vertices)."""
-        n = np.zeros_like(self.V)
         c = self._cross
-        for k in range(3):
-            np.add.at(n, self.F[:, k], c)
+        n = np.stack(
+            [np.bincount(self.F.ravel(), weights=np.repeat(c[:, k], 3), minlength=len(self.V))
+             for k in range(3)], axis=1)
         length = np.linalg.norm(n, axis=1, keepdims=True)
-        return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+        return _readonly(np.divide(n, length, out=np.zeros_like(n), where=length > 0))
 
-    @property
+    @cached_property
     def corner_angles(self):
         """(nF, 3) float64 interior angle at every corner."""
         V, F = self.V, self.F
-        P = V[F]
-        a = P[:, [1, 2, 0]] - P
-        b = P[:, [2, 0, 1]] - P
-        cos = np.einsum("ijk,ijk->ij", a, b)
-        sin = np.linalg.norm(np.cross(a, b), axis=2)
-        return np.arctan2(sin, cos)
+        e0 = V[F[:, 1]] - V[F[:, 0]]
+        e1 = V[F[:, 2]] - V[F[:, 1]]
+        e2 = V[F[:, 0]] - V[F[:, 2]]
+        # every corner's sine part is the doubled area; the cosine part is a dot product
+        dots = np.stack(
+            [-np.einsum("ij,ij->i", e0, e2), -np.einsum("ij,ij->i", e1, e0),
+             -np.einsum("ij,ij->i", e2, e1)], axis=1)
+        return _readonly(np.arctan2(self._double_areas[:, None], dots))
 
     @property
     def angle_defects(self):

@@ -1,0 +1,53 @@
+"""Sample points on a mesh: uniformly by area, or Poisson-disk (a minimum spacing)."""
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def sample_uniform(mesh, count, seed=0):
+    """Area-uniform random points.
+
+    Returns
+    -------
+    faces : (count,) int64
+    points : (count, 3) float64
+    """
+    rng = np.random.default_rng(seed)
+    area = mesh.face_areas
+    faces = rng.choice(len(area), size=int(count), p=area / area.sum())
+    r1, r2 = rng.random(int(count)), rng.random(int(count))
+    s = np.sqrt(r1)
+    bary = np.stack([1 - s, s * (1 - r2), s * r2], axis=1)
+    points = np.einsum("ij,ijk->ik", bary, mesh.V[mesh.F[faces]])
+    return faces.astype(np.int64), points
+
+
+def poisson_disk_select(points, radius, seed=0):
+    """Greedy Poisson-disk subset: indices of points no two of which are closer than radius.
+
+    points : (n, 3) float64. Returns (k,) int64, in a random order fixed by ``seed``.
+    """
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(points))
+    neighbours = cKDTree(points).query_ball_point(points[order], radius)
+    rank = np.empty(len(points), dtype=np.int64)
+    rank[order] = np.arange(len(points))
+    removed = np.zeros(len(points), dtype=bool)
+    chosen = []
+    for i, near in zip(order, neighbours):
+        if not removed[i]:
+            chosen.append(i)
+            removed[near] = True
+    return np.asarray(chosen, dtype=np.int64)
+
+
+def sample_poisson_disk(mesh, spacing, seed=0):
+    """Points at least ``spacing`` apart (Euclidean), covering the surface.
+
+    Returns ``(faces, points)`` as :func:`sample_uniform`.
+    """
+    area = mesh.face_areas.sum()
+    candidates = int(min(5_000_000, max(100, 8 * area / (spacing ** 2))))
+    faces, points = sample_uniform(mesh, candidates, seed)
+    keep = poisson_disk_select(points, spacing, seed)
+    return faces[keep], points[keep]
