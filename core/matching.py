@@ -7,17 +7,25 @@ import numpy as np
 from .errors import UnsupportedError
 
 
-def _transported(field):
+def _wrap(angle):
+    """Angles reduced to [-pi, pi]."""
+    return angle - 2 * np.pi * np.rint(angle / (2 * np.pi))
+
+
+def _angles(field):
+    """Angles of every vector in its space (n_spaces, N), of the connection (nA,), and the
+    vectors' angles gathered at both ends of every adjacency."""
     bundle = field.bundle
-    raw = field.raw
-    f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
-    return raw[f] * bundle.connection[:, None], raw[g]
+    theta = np.angle(field.raw)
+    return theta[bundle.adjacency[:, 0]], theta[bundle.adjacency[:, 1]], np.angle(bundle.connection)
 
 
-def _effort_for(uf, ug, matching):
-    N = uf.shape[1]
+def _effort_for(theta_f, theta_g, gamma, matching):
+    """Sum over k of the rotation from transported vector k to vector k + matching."""
+    N = theta_f.shape[1]
     idx = (np.arange(N)[None, :] + matching[:, None]) % N
-    return np.angle(np.take_along_axis(ug, idx, axis=1) * np.conj(uf)).sum(axis=1)
+    rotation = np.take_along_axis(theta_g, idx, axis=1) - theta_f - gamma[:, None]
+    return _wrap(rotation).sum(axis=1)
 
 
 def effort_to_indices(bundle, effort, N):
@@ -57,13 +65,11 @@ def principal_matching(field):
     ``field.boundary_indices``, and the indices of local cycles and boundary loops add up
     to ``N * chi``.
     """
-    uf, ug = _transported(field)
-    N = field.N
-    first = np.angle(ug * np.conj(uf[:, :1]))
+    theta_f, theta_g, gamma = _angles(field)
+    first = _wrap(theta_g - (theta_f[:, :1] + gamma[:, None]))
     m0 = np.argmin(np.abs(first), axis=1)
-    effort = _effort_for(uf, ug, m0)
+    effort = _effort_for(theta_f, theta_g, gamma, m0)
     turns = np.rint(effort / (2 * np.pi)).astype(np.int64)
-    del N
     return _with_matching(field, m0 - turns, effort - 2 * np.pi * turns)
 
 
@@ -78,12 +84,8 @@ def curl_matching(field):
     bundle = field.bundle
     if not bundle.has_cochain_complex:
         raise UnsupportedError("curl_matching needs a face-based tangent bundle.")
-    mesh = bundle.mesh
     f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
-    EV = mesh.EV[bundle.inner_edges]
-    edge = mesh.V[EV[:, 1]] - mesh.V[EV[:, 0]]
-    ef = bundle.to_intrinsic(f, edge)
-    eg = bundle.to_intrinsic(g, edge)
+    ef, eg = bundle.edge_coordinates()
     raw = field.raw
     N = field.N
     along_f = (raw[f] * np.conj(ef)[:, None]).real
@@ -92,8 +94,7 @@ def curl_matching(field):
         [np.sum((np.roll(along_g, -m, axis=1) - along_f) ** 2, axis=1) for m in range(N)], axis=1
     )
     matching = np.argmin(cost, axis=1)
-    uf, ug = _transported(field)
-    return _with_matching(field, matching, _effort_for(uf, ug, matching))
+    return _with_matching(field, matching, _effort_for(*_angles(field), matching))
 
 
 def curl(field):
@@ -106,13 +107,11 @@ def curl(field):
         raise UnsupportedError("curl needs a face-based tangent bundle.")
     if field.matching is None:
         field = principal_matching(field)
-    mesh = bundle.mesh
     f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
-    EV = mesh.EV[bundle.inner_edges]
-    edge = mesh.V[EV[:, 1]] - mesh.V[EV[:, 0]]
+    ef, eg = bundle.edge_coordinates()
     raw = field.raw
     N = field.N
     idx = (np.arange(N)[None, :] + field.matching[:, None]) % N
-    along_f = (raw[f] * np.conj(bundle.to_intrinsic(f, edge))[:, None]).real
-    along_g = (np.take_along_axis(raw[g], idx, axis=1) * np.conj(bundle.to_intrinsic(g, edge))[:, None]).real
+    along_f = (raw[f] * np.conj(ef)[:, None]).real
+    along_g = (np.take_along_axis(raw[g], idx, axis=1) * np.conj(eg)[:, None]).real
     return along_g - along_f

@@ -211,16 +211,29 @@ class FaceTangentBundle(TangentBundle):
         inner = mesh.inner_edges
         self.inner_edges = inner
         self.adjacency = np.ascontiguousarray(mesh.EF[inner])
-        edge_vec = V[mesh.EV[inner, 1]] - V[mesh.EV[inner, 0]]
-        ef = self.to_intrinsic(self.adjacency[:, 0], edge_vec)
-        eg = self.to_intrinsic(self.adjacency[:, 1], edge_vec)
+        ef, eg = self.edge_coordinates()
         c = eg * np.conj(ef)
         self.connection = c / np.abs(c)
-        length2 = np.einsum("ij,ij->i", edge_vec, edge_vec)
+        length2 = (ef * np.conj(ef)).real
         self.connection_weights = 3.0 * length2 / (
             self.masses[self.adjacency[:, 0]] + self.masses[self.adjacency[:, 1]]
         )
         self._build_cycles()
+
+    def edge_coordinates(self):
+        """Each inner edge's vector ``EV0 -> EV1`` in the bases of its two faces.
+
+        Returns ``(ef, eg)``, two (nA,) complex128 arrays (faces ``adjacency[:, 0]`` and
+        ``adjacency[:, 1]``).
+        """
+        mesh = self.mesh
+        V, F = mesh.V, mesh.F
+        he = (V[F[:, [1, 2, 0]]] - V[F]).reshape(-1, 3)  # half-edge vectors, face by face
+        x = np.einsum("ij,ij->i", he, np.repeat(self.basis_x, 3, axis=0))
+        y = np.einsum("ij,ij->i", he, np.repeat(self.basis_y, 3, axis=0))
+        coords = x + 1j * y
+        EH = mesh.EH[self.inner_edges]
+        return coords[EH[:, 0]], -coords[EH[:, 1]]
 
     def _build_cycles(self):
         mesh = self.mesh
@@ -317,14 +330,9 @@ class FaceTangentBundle(TangentBundle):
         Returns (nA, 2 nF) scipy.sparse.csr_matrix acting on vectors laid out as in
         :meth:`gradient_matrix`.
         """
-        mesh = self.mesh
-        V = mesh.V
         nA = len(self.adjacency)
-        EV = mesh.EV[self.inner_edges]
-        edge_vec = V[EV[:, 1]] - V[EV[:, 0]]
         f, g = self.adjacency[:, 0], self.adjacency[:, 1]
-        ef = self.to_intrinsic(f, edge_vec)
-        eg = self.to_intrinsic(g, edge_vec)
+        ef, eg = self.edge_coordinates()
         rows = np.tile(np.arange(nA), 4)
         cols = np.r_[2 * f, 2 * f + 1, 2 * g, 2 * g + 1]
         vals = np.r_[-ef.real, -ef.imag, eg.real, eg.imag]
