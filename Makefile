@@ -3,8 +3,10 @@
 #   make test   every test, on Python 3.11 (numpy 1.26, as in Blender 4.5) and 3.13 (numpy 2)
 #   make bench  the benchmarks
 
-PY311 ?= $(shell command -v python3.11 || ls -d $$(pyenv root 2>/dev/null)/versions/3.11*/bin/python3.11 2>/dev/null | tail -n 1 || command -v python3)
-PY313 ?= $(shell command -v python3.13 || ls -d $$(pyenv root 2>/dev/null)/versions/3.13*/bin/python3.13 2>/dev/null | tail -n 1)
+# pyenv's interpreters are taken directly: its shims refuse versions that are not selected.
+find_python = $(or $(shell ls -d $$(pyenv root 2>/dev/null)/versions/$(1)*/bin/python$(1) 2>/dev/null | sort -V | tail -n 1),$(shell command -v python$(1)))
+PY311 ?= $(call find_python,3.11)
+PY313 ?= $(call find_python,3.13)
 
 VENV311 := .venv/py311
 VENV313 := .venv/py313
