@@ -211,6 +211,7 @@ class FaceTangentBundle(TangentBundle):
         inner = mesh.inner_edges
         self.inner_edges = inner
         self.adjacency = np.ascontiguousarray(mesh.EF[inner])
+        self._edge_coordinates = None
         ef, eg = self.edge_coordinates()
         c = eg * np.conj(ef)
         self.connection = c / np.abs(c)
@@ -224,16 +225,19 @@ class FaceTangentBundle(TangentBundle):
         """Each inner edge's vector ``EV0 -> EV1`` in the bases of its two faces.
 
         Returns ``(ef, eg)``, two (nA,) complex128 arrays (faces ``adjacency[:, 0]`` and
-        ``adjacency[:, 1]``).
+        ``adjacency[:, 1]``). Computed once.
         """
-        mesh = self.mesh
-        V, F = mesh.V, mesh.F
-        he = (V[F[:, [1, 2, 0]]] - V[F]).reshape(-1, 3)  # half-edge vectors, face by face
-        x = np.einsum("ij,ij->i", he, np.repeat(self.basis_x, 3, axis=0))
-        y = np.einsum("ij,ij->i", he, np.repeat(self.basis_y, 3, axis=0))
-        coords = x + 1j * y
-        EH = mesh.EH[self.inner_edges]
-        return coords[EH[:, 0]], -coords[EH[:, 1]]
+        if self._edge_coordinates is None:
+            V, F = self.mesh.V, self.mesh.F
+            coords = np.empty((len(F), 3), dtype=np.complex128)  # half-edge 3f+k in face f
+            for k in range(3):
+                he = V[F[:, (k + 1) % 3]] - V[F[:, k]]
+                coords[:, k].real = np.einsum("ij,ij->i", he, self.basis_x)
+                coords[:, k].imag = np.einsum("ij,ij->i", he, self.basis_y)
+            coords = coords.ravel()
+            EH = self.mesh.EH[self.inner_edges]
+            self._edge_coordinates = (coords[EH[:, 0]], -coords[EH[:, 1]])
+        return self._edge_coordinates
 
     def _build_cycles(self):
         mesh = self.mesh
