@@ -82,6 +82,24 @@ def glyph_spaces(bundle, sparsity=1, seed=0):
     return np.sort(poisson_disk_select(bundle.sources, radius, seed))
 
 
+def _glyph_directions(field, length, sparsity, seed):
+    """Spaces drawn, and every drawn vector as an extrinsic unit direction.
+
+    Returns (length, spaces (k N,) int64, vector index (k N,) int64, unit (k N,) complex).
+    """
+    bundle = field.bundle
+    if length is None:
+        mesh = bundle.mesh
+        e = mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]]
+        length = 0.8 * np.linalg.norm(e, axis=1).mean()
+    spaces = glyph_spaces(bundle, sparsity, seed)
+    raw = field.raw[spaces]
+    mag = np.abs(raw)
+    unit = np.divide(raw, mag, out=np.zeros_like(raw), where=mag > 0).ravel()
+    N = field.N
+    return length, np.repeat(spaces, N), np.tile(np.arange(N), len(spaces)), unit
+
+
 def glyph_mesh(field, length=None, sparsity=1, kind="arrow", width=0.12, lift=0.02, seed=0):
     """Triangles drawing every vector of a field as an arrow or a thin segment.
 
@@ -106,18 +124,10 @@ def glyph_mesh(field, length=None, sparsity=1, kind="arrow", width=0.12, lift=0.
     face_vector : (nGF,) int64, vector index (0..N-1) of every glyph triangle.
     """
     bundle = field.bundle
-    mesh = bundle.mesh
-    if length is None:
-        e = mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]]
-        length = 0.8 * np.linalg.norm(e, axis=1).mean()
-    spaces = glyph_spaces(bundle, sparsity, seed)
-    raw = field.raw[spaces]
-    N = field.N
-    mag = np.abs(raw)
-    unit = np.divide(raw, mag, out=np.zeros_like(raw), where=mag > 0)
-    d = bundle.to_extrinsic(np.repeat(spaces, N), unit.ravel()) * length
-    side = bundle.to_extrinsic(np.repeat(spaces, N), (1j * unit).ravel()) * length
-    base = bundle.sources[np.repeat(spaces, N)] + lift * length * bundle.normals[np.repeat(spaces, N)]
+    length, rep, vector, unit = _glyph_directions(field, length, sparsity, seed)
+    d = bundle.to_extrinsic(rep, unit) * length
+    side = bundle.to_extrinsic(rep, 1j * unit) * length
+    base = bundle.sources[rep] + lift * length * bundle.normals[rep]
     if kind == "arrow":
         hw, head = 0.5 * width, 0.3
         pts = np.stack([
@@ -135,30 +145,18 @@ def glyph_mesh(field, length=None, sparsity=1, kind="arrow", width=0.12, lift=0.
         raise ValueError(f"kind must be 'arrow' or 'line', not {kind!r}")
     n_glyphs, per = pts.shape[0], pts.shape[1]
     F = (np.arange(n_glyphs)[:, None, None] * per + tris[None]).reshape(-1, 3)
-    glyph_space = np.repeat(spaces, N)
-    glyph_vector = np.tile(np.arange(N), len(spaces))
     return (
         pts.reshape(-1, 3),
         F.astype(np.int64),
-        np.repeat(glyph_space, len(tris)),
-        np.repeat(glyph_vector, len(tris)),
+        np.repeat(rep, len(tris)),
+        np.repeat(vector, len(tris)),
     )
 
 
 def line_segments(field, length=None, sparsity=1, seed=0):
     """Glyphs as line segments: (k N, 2, 3) float64 start and end points, with the spaces
     (k N,) and vector indices (k N,)."""
-    bundle = field.bundle
-    mesh = bundle.mesh
-    if length is None:
-        e = mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]]
-        length = 0.8 * np.linalg.norm(e, axis=1).mean()
-    spaces = glyph_spaces(bundle, sparsity, seed)
-    raw = field.raw[spaces]
-    mag = np.abs(raw)
-    unit = np.divide(raw, mag, out=np.zeros_like(raw), where=mag > 0)
-    N = field.N
-    rep = np.repeat(spaces, N)
-    d = bundle.to_extrinsic(rep, unit.ravel()) * length
-    start = bundle.sources[rep]
-    return np.stack([start, start + d], axis=1), rep, np.tile(np.arange(N), len(spaces))
+    length, rep, vector, unit = _glyph_directions(field, length, sparsity, seed)
+    start = field.bundle.sources[rep]
+    end = start + field.bundle.to_extrinsic(rep, unit) * length
+    return np.stack([start, end], axis=1), rep, vector

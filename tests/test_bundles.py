@@ -26,7 +26,7 @@ def test_cycles_curvature_and_counts(mesh_name, Bundle):
     # generators are independent of the local cycles and of each other
     if tb.n_generator_cycles:
         rank = np.linalg.matrix_rank(tb.cycles.toarray())
-        assert rank == tb.n_cycles - 1 if not mesh.boundary_loops else rank >= tb.n_cycles - 1
+        assert rank == tb.n_cycles - mesh.n_components
     assert np.allclose(np.abs(tb.connection), 1)
     assert np.all(tb.masses[mesh.is_referenced if Bundle is BUNDLES[1] else slice(None)] > 0)
 

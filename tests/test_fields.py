@@ -87,14 +87,20 @@ def test_vertex_bundle_field_obeys_poincare_hopf():
 
 
 def test_rotation_to_raw_integrates_prescribed_rotations():
+    from core._trees import spanning_forest
+
     tb = core.FaceTangentBundle(load_mesh("torus.obj"))
-    rotation = np.zeros(len(tb.adjacency))
-    raw = core.rotation_to_raw(tb, rotation, 4)
+    N = 4
+    rng = np.random.default_rng(3)
+    rotation = rng.uniform(-0.3, 0.3, len(tb.adjacency))
+    raw = core.rotation_to_raw(tb, rotation, N)
+    assert np.allclose(np.abs(raw), 1)
     field = core.principal_matching(core.CartesianField.from_raw(tb, raw))
-    # zero rotation integrates to a (Levi-Civita) parallel field: effort vanishes on a spanning
-    # tree; its singularities still sum to N chi = 0 on the torus
+    # across the integration tree the field rotates by exactly the prescribed angles
+    _, parent_edge = spanning_forest(tb.n_spaces, tb.adjacency)
+    tree = parent_edge[parent_edge >= 0]
+    np.testing.assert_allclose(field.effort[tree], N * rotation[tree], atol=1e-9)
     assert field.sing_indices.sum() == 0
-    assert np.all(np.abs(raw) == pytest.approx(1))
 
 
 def test_curl_matching_of_a_gradient_field_has_no_curl():
@@ -111,8 +117,6 @@ def test_curl_matching_of_a_gradient_field_has_no_curl():
     same = handed[tb.adjacency[:, 0]] == handed[tb.adjacency[:, 1]]
     assert same.mean() > 0.9
     assert np.abs(core.curl(field)[same]).max() < 1e-10
-    # the principal matching of the same field is not curl-free everywhere
-    assert np.abs(core.curl(core.principal_matching(field))[same]).max() >= 0
 
 
 def test_combing_zeroes_matching_off_seams(field_name):
@@ -126,8 +130,7 @@ def test_combing_zeroes_matching_off_seams(field_name):
     again = core.principal_matching(combed)
     assert np.array_equal(again.sing_local_cycles, field.sing_local_cycles)
     assert np.array_equal(again.matching % field.N, combed.matching)
-    # seams join singularities: every vertex touched by an odd... at least the seam edges
-    # end at singular vertices or boundaries or continue
+    # seams are paths between singularities (and boundaries): they end nowhere else
     mesh = field.bundle.mesh
     seam_edges = mesh.EV[field.bundle.inner_edges[seams]]
     degree = np.bincount(seam_edges.ravel(), minlength=len(mesh.V))

@@ -29,17 +29,12 @@ def test_streamlines_follow_the_field(name, seeding):
     ext = field.extrinsic()[lines.point_face[:-1][inside], lines.point_direction[:-1][inside]]
     cos = np.einsum("ij,ij->i", seg[inside], ext) / np.linalg.norm(seg[inside], axis=1) / np.linalg.norm(ext, axis=1)
     assert cos.min() > 1 - 1e-9
-    # lines end on boundaries, near singularities, near other lines, or at max length
-    if mesh.boundary_loops:
-        ends = lines.points[lines.offsets[1:] - 1]
-        assert len(ends) > 0
 
 
 def test_streamlines_stop_at_the_boundary():
     field = core.principal_matching(load_field("vase-4.rawfield"))
     mesh = field.bundle.mesh
     lines = core.trace_streamlines(field, n_seeds=40, separation=1e-9, max_steps=10_000)
-    ends = lines.points[lines.offsets[1:] - 1]
     last_face = lines.point_face[lines.offsets[1:] - 1]
     # no separation and unbounded length: a line ends at the boundary or near a singularity
     sing = np.zeros(len(mesh.V), bool)
@@ -48,8 +43,7 @@ def test_streamlines_stop_at_the_boundary():
     on_boundary = np.any(mesh.is_boundary_edge[mesh.FE[last_face]], axis=1)
     # the rest stop where the field runs back along the edge they entered by: rare
     assert np.mean(near_sing | on_boundary) > 0.95
-    assert on_boundary.sum() > 0.5 * len(ends)
-    del ends
+    assert on_boundary.sum() > 0.5 * lines.n_lines
 
 
 def test_glyph_mesh_points_along_vectors():
