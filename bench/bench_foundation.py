@@ -2,21 +2,22 @@
 ~1M-face mesh (a shared mesh with its field, subdivided), with time per stage and
 peak memory. Target (issue 2): under 5 s in total and under 2 GB peak.
 
-Usage: python bench/bench_foundation.py [levels]   (default 4: train-station, 852,480 faces)
+Usage: python bench/bench_foundation.py
+Runs train-station (with its N = 5 field) subdivided 4 times (852,480 faces), and
+decimated-knight subdivided 5 times (1,024,000 faces) with a 4-RoSy made by
+projecting one fixed direction onto every face.
 """
 
 import os
 import resource
 import sys
 import time
-import tracemalloc
 
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import core  # noqa: E402
 
-TRACE = False
 DATA = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "data")
 
 
@@ -38,14 +39,28 @@ def midpoint_subdivide(V, F, vectors):
     return V2, F2, np.concatenate([vectors] * 4)
 
 
-def main(levels=4):
-    pm = core.read_mesh(os.path.join(DATA, "train-station.off"))
-    N, vectors = core.read_raw_field(os.path.join(DATA, "train-station-5.rawfield"))
+def _projected_rosy(V, F, N=4):
+    """(nF, N, 3) N-RoSy: a fixed direction projected on every face, rotated N ways."""
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    d = np.array([0.3, 0.5, 0.8])
+    x = d - (n @ d)[:, None] * n
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    y = np.cross(n, x)
+    a = 2 * np.pi * np.arange(N) / N
+    return np.cos(a)[None, :, None] * x[:, None] + np.sin(a)[None, :, None] * y[:, None]
+
+
+def main(mesh_name, field_name, levels):
+    pm = core.read_mesh(os.path.join(DATA, mesh_name))
     V, F = pm.V, pm.F
+    if field_name:
+        N, vectors = core.read_raw_field(os.path.join(DATA, field_name))
+    else:
+        N, vectors = 4, _projected_rosy(V, F)
     for _ in range(levels):
         V, F, vectors = midpoint_subdivide(V, F, vectors)
     rows = []
-    tracemalloc.start() if TRACE else None
     t_all = time.perf_counter()
 
     t = time.perf_counter()
@@ -61,21 +76,20 @@ def main(levels=4):
     matched = core.principal_matching(field)
     rows.append(("principal matching + singularities", time.perf_counter() - t))
     total = time.perf_counter() - t_all
-    _, traced_peak = tracemalloc.get_traced_memory()
     rss_peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-    print(f"\nFoundation benchmark: train-station subdivided x{levels}: "
+    print(f"\nFoundation benchmark: {mesh_name} subdivided x{levels}: "
           f"{mesh.n_faces:,} faces, {mesh.n_vertices:,} vertices, N = {N}")
     print(f"{'stage':<40}{'seconds':>10}")
     for name, sec in rows:
         print(f"{name:<40}{sec:>10.3f}")
     print(f"{'total':<40}{total:>10.3f}   (target < 5 s)")
-    print(f"{'peak traced numpy memory (MB)':<40}{traced_peak / 2**20:>10.0f}")
-    print(f"{'peak resident memory (MB)':<40}{rss_peak:>10.0f}   (target < 2048 MB)")
+    print(f"{'peak resident memory so far (MB)':<40}{rss_peak:>10.0f}   (target < 2048 MB)")
     print(f"singularities: {len(matched.sing_indices)}, sum of local + boundary indices "
           f"{matched.sing_indices.sum() + matched.boundary_indices.sum()} = N chi = "
           f"{N * mesh.euler_characteristic}")
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 4)
+    main("train-station.off", "train-station-5.rawfield", 4)
+    main("decimated-knight.off", None, 5)
