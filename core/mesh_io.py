@@ -5,13 +5,9 @@ corner) and a map from every triangle back to its polygon is returned, so that
 results can be written per original polygon.
 """
 
-import re
-
 import numpy as np
 
 from .errors import FileFormatError
-
-_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:nan|inf)", re.I)
 
 
 class PolygonMesh:

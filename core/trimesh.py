@@ -260,7 +260,6 @@ class TriMesh:
                 "form separate fans (surfaces touching at a point). Split them apart "
                 "(in Blender: Mesh > Split > Faces by Edges, or Rip)."
             )
-        self._corner_fan = fan
 
     def _build_boundary_loops(self):
         b = np.flatnonzero(self.is_boundary_edge)
