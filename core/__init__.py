@@ -30,6 +30,13 @@ from .field_io import (
 )
 from .matching import curl, curl_matching, effort_to_indices, principal_matching
 from .mesh_io import PolygonMesh, read_mesh, write_mesh
+from .power_field import (
+    PowerFieldSolver,
+    connection_laplacian,
+    power_field,
+    rayleigh_quotient,
+    smoothness_energy,
+)
 from .representations import (
     polyvector_to_raw,
     power_to_raw,

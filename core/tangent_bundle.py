@@ -48,6 +48,7 @@ class TangentBundle:
     connection : (nA,) complex128
     connection_weights : (nA,) float64    weights of the Dirichlet energy per adjacency.
     masses : (n_spaces,) float64          tangent-space masses (areas).
+    space_component : (n_spaces,) int64   connected component of every space (-1: isolated).
     cycles : (n_cycles, nA) scipy.sparse.csr_matrix of float64, the matrix H.
     cycle_curvature : (n_cycles,) float64
     n_local_cycles, n_boundary_cycles, n_generator_cycles : int
@@ -207,6 +208,7 @@ class FaceTangentBundle(TangentBundle):
         self.basis_y = np.cross(self.normals, self.basis_x)
         self.sources = mesh.barycenters
         self.masses = mesh.face_areas
+        self.space_component = mesh.face_component
 
         inner = mesh.inner_edges
         self.inner_edges = inner

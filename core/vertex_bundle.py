@@ -38,6 +38,7 @@ class VertexTangentBundle(TangentBundle):
         nV = len(V)
         self.n_spaces = nV
         self.sources = V.copy()
+        self.space_component = mesh.vertex_component
         self.normals = mesh.vertex_normals
         self.masses = np.bincount(F.ravel(), weights=np.repeat(mesh.face_areas / 3, 3), minlength=nV)
 

@@ -1,0 +1,175 @@
+"""Power fields (Knoeppel, Crane, Pinkall and Schroeder 2013, "Globally optimal direction
+fields").
+
+An N-RoSy is stored as ``y = u ** N`` per tangent space. Its smoothness energy is
+``E(y) = sum_a w_a |y_g - c_a^N y_f|^2`` over the adjacencies ``a = (f, g)``, with ``w``
+the bundle's connection weights and ``c`` its connection; ``E(y) = y^H L y`` with L the
+N-th power connection Laplacian.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import FieldError
+from .field import CartesianField
+from .linear_solvers import factorize
+
+
+def connection_laplacian(bundle, N):
+    """(n, n) complex Hermitian sparse matrix L such that ``y^H L y`` is the smoothness energy."""
+    f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
+    nA = len(f)
+    D = sp.coo_matrix(
+        (np.r_[-(bundle.connection ** N), np.ones(nA)], (np.r_[0:nA, 0:nA], np.r_[f, g])),
+        shape=(nA, bundle.n_spaces),
+    ).tocsr()
+    return (D.conj().T @ sp.diags(bundle.connection_weights) @ D).tocsc()
+
+
+def smoothness_energy(bundle, power, N):
+    """Smoothness energy ``y^H L y`` (float) of a power field y (n,) complex.
+
+    To compare fields of different magnitudes, divide by ``sum(masses * |y|^2)`` (the
+    Rayleigh quotient), which is what the unconstrained power field minimises.
+    """
+    L = connection_laplacian(bundle, N)
+    return float(np.real(np.vdot(power, L @ power)))
+
+
+def rayleigh_quotient(bundle, power, N):
+    """Smoothness energy per unit mass-weighted squared magnitude (float)."""
+    y = np.asarray(power)
+    return smoothness_energy(bundle, y, N) / float(np.sum(bundle.masses * np.abs(y) ** 2))
+
+
+def _smallest_eigenvector(L, masses):
+    """Eigenvector of the smallest eigenvalue of L y = lambda M y, normalised to
+    sum(masses |y|^2) = sum(masses)."""
+    n = L.shape[0]
+    if n == 1 or L.nnz == 0:
+        return np.ones(n, dtype=np.complex128)
+    M = sp.diags(masses).tocsc()
+    shift = 1e-8 * abs(L.diagonal()).mean() / masses.mean()
+    lu = factorize(L + shift * M)
+    op = spla.LinearOperator(L.shape, matvec=lu.solve, dtype=np.complex128)
+    start = np.ones(n, dtype=np.complex128)
+    _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start)
+    y = vec[:, 0]
+    return y * np.sqrt(masses.sum() / np.real(np.vdot(y, masses * y)))
+
+
+class PowerFieldSolver:
+    """Power fields with a fixed set of constrained spaces, factorized once.
+
+    Parameters
+    ----------
+    bundle : TangentBundle
+    N : int
+    spaces : (k,) int64
+        Constrained tangent spaces (distinct); may be empty.
+    hard : bool
+        Hard constraints are met exactly; soft ones are traded against smoothness.
+    weights : (k,) float, optional
+        Soft-constraint weights (default 1).
+    smoothness : float
+        Weight of the smoothness energy against the soft constraints.
+
+    Components of the mesh without a constrained space get their globally optimal field
+    (see :func:`power_field`).
+    """
+
+    def __init__(self, bundle, N, spaces=(), hard=True, weights=None, smoothness=1.0):
+        if int(N) < 1:
+            raise FieldError(f"N must be at least 1, got {N}.")
+        self.bundle, self.N, self.hard = bundle, int(N), bool(hard)
+        n = bundle.n_spaces
+        spaces = np.asarray(spaces, dtype=np.int64).ravel()
+        if spaces.size and (spaces.min() < 0 or spaces.max() >= n):
+            raise FieldError(f"Constrained spaces must be in 0..{n - 1}.")
+        if len(np.unique(spaces)) != len(spaces):
+            raise FieldError("Each tangent space can be constrained once in a power field.")
+        if weights is None:
+            weights = np.ones(spaces.size)
+        weights = np.asarray(weights, dtype=np.float64).ravel()
+        if weights.shape != spaces.shape or np.any(weights <= 0):
+            raise FieldError("Soft-constraint weights must be positive, one per constraint.")
+        if smoothness <= 0:
+            raise FieldError("The smoothness weight must be positive.")
+        self.spaces, self.weights, self.smoothness = spaces, weights, float(smoothness)
+        L = connection_laplacian(bundle, self.N)
+        component = bundle.space_component
+        constrained = np.zeros(max(component.max() + 1, 1), dtype=bool)
+        constrained[component[spaces]] = True
+        self._free_optimal = {}
+        for c in np.flatnonzero(~constrained):
+            ids = np.flatnonzero(component == c)
+            self._free_optimal[c] = (ids, _smallest_eigenvector(L[ids][:, ids].tocsc(), bundle.masses[ids]))
+        solve_ids = np.flatnonzero(constrained[component])
+        self._solve_ids = solve_ids
+        if hard:
+            free = np.setdiff1d(solve_ids, spaces)
+            self._free = free
+            self._coupling = L[free][:, spaces]
+            self._lu = factorize(L[free][:, free]) if free.size else None
+        else:
+            position = np.full(n, -1, dtype=np.int64)
+            position[solve_ids] = np.arange(solve_ids.size)
+            self._position = position
+            C = sp.coo_matrix((weights, (position[spaces], position[spaces])), shape=(solve_ids.size,) * 2)
+            self._lu = factorize(self.smoothness * L[solve_ids][:, solve_ids] + C)
+
+    def solve(self, vectors=None):
+        """Power field for the given constraint directions.
+
+        vectors : (k,) complex (intrinsic) or (k, 3) float (extrinsic), one non-zero
+        direction per constrained space. Returns a power CartesianField; its magnitudes are
+        those of the solution (``|y| = 1`` on hard constraints).
+        """
+        n = self.bundle.n_spaces
+        y = np.zeros(n, dtype=np.complex128)
+        for ids, vec in self._free_optimal.values():
+            y[ids] = vec
+        if self.spaces.size:
+            target = self._targets(vectors)
+            if self.hard:
+                y[self.spaces] = target
+                if self._lu is not None:
+                    y[self._free] = self._lu.solve(-(self._coupling @ target))
+            else:
+                rhs = np.zeros(self._solve_ids.size, dtype=np.complex128)
+                rhs[self._position[self.spaces]] = self.weights * target
+                y[self._solve_ids] = self._lu.solve(rhs)
+        return CartesianField(self.bundle, self.N, "power", y)
+
+    def _targets(self, vectors):
+        if vectors is None:
+            raise FieldError("Constraint directions are needed for the constrained spaces.")
+        vectors = np.asarray(vectors)
+        if vectors.ndim == 2:
+            vectors = self.bundle.to_intrinsic(self.spaces, vectors)
+        vectors = vectors.astype(np.complex128).ravel()
+        if vectors.shape != self.spaces.shape:
+            raise FieldError(f"Expected {self.spaces.size} constraint directions, got {vectors.size}.")
+        if np.any(np.abs(vectors) == 0) or not np.all(np.isfinite(vectors)):
+            raise FieldError("Constraint directions must be finite, non-zero vectors.")
+        return (vectors / np.abs(vectors)) ** self.N
+
+
+def power_field(bundle, N, spaces=(), vectors=None, hard=True, weights=None, smoothness=1.0):
+    """Smoothest N-RoSy as a power field.
+
+    Parameters are those of :class:`PowerFieldSolver` plus the constraint ``vectors``
+    ((k,) complex intrinsic or (k, 3) extrinsic).
+
+    Without constraints (on a component without constraints) the result is the globally
+    optimal field of Knoeppel et al.: the eigenvector of the smallest eigenvalue of
+    ``L y = lambda M y``, M the tangent-space masses, which minimises the smoothness energy
+    per unit ``sum(M |y|^2)`` over all fields - not the interpolation from one arbitrarily
+    fixed space. It is normalised to ``sum(M |y|^2) = sum(M)``.
+
+    Returns
+    -------
+    CartesianField of kind "power".
+    """
+    return PowerFieldSolver(bundle, N, spaces, hard, weights, smoothness).solve(vectors)
