@@ -39,6 +39,7 @@ test-core313: $(VENV313)/ready
 
 bench: $(VENV311)/ready
 	$(VENV311)/bin/python bench/bench_foundation.py
+	$(VENV311)/bin/python bench/bench_design.py
 
 clean:
 	rm -rf .venv out dist
