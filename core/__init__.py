@@ -6,6 +6,7 @@ extension and standalone in scripts and tests. Array conventions are stated in
 :mod:`.trimesh` and :mod:`.tangent_bundle`.
 """
 
+from .alignment import dihedral_angles, edge_constraints, sharp_edges
 from .combing import CutMesh, combing, cut_mesh_with_field_singularities, cut_mesh_with_singularities
 from .errors import (
     DegenerateFaceError,

@@ -91,3 +91,26 @@ def test_bad_constraints(kwargs, words):
     tb = core.FaceTangentBundle(load_mesh("bumpy.off"))
     with pytest.raises(core.FieldError, match=words):
         core.power_field(tb, **kwargs)
+
+
+def test_alignment_to_sharp_and_boundary_edges():
+    # a cube-like closed mesh: sharp edges by angle, every face touching one gets the edge
+    mesh = load_mesh("rocker-arm1250.off")
+    sharp = core.sharp_edges(mesh, np.radians(40))
+    assert sharp.any() and not sharp[mesh.is_boundary_edge].any()
+    faces, directions = core.edge_constraints(mesh, sharp)
+    assert len(np.unique(faces)) == len(faces)
+    tb = core.FaceTangentBundle(mesh)
+    field = core.power_field(tb, 4, faces, directions)
+    # one vector of every constrained face lies along its edge
+    ext = field.extrinsic()[faces]
+    ext /= np.linalg.norm(ext, axis=2, keepdims=True)
+    best = np.max(np.abs(np.einsum("ikj,ij->ik", ext, directions)), axis=1)
+    assert best.min() > 1 - 1e-9
+    vase = load_mesh("vase.off")
+    faces, directions = core.edge_constraints(vase, vase.is_boundary_edge)
+    assert set(faces) == set(vase.EF[vase.is_boundary_edge, 0])
+    with pytest.raises(core.FieldError, match="empty"):
+        core.edge_constraints(vase, np.zeros(vase.n_edges, bool))
+    flat = core.dihedral_angles(load_mesh("plane.obj"))
+    assert flat.max() < 1e-6

@@ -1,0 +1,125 @@
+"""Moving meshes and fields between Blender and the core's arrays.
+
+Meshes are read through the attribute API in bulk (``foreach_get`` into buffers of the
+attribute's own dtype). Polygons are triangulated by Blender's loop triangles; every
+triangle keeps the index of its polygon so results can be written per polygon.
+
+A designed field is stored on the mesh itself so that it survives saving the .blend
+and later operators reuse it: N face-domain FLOAT_VECTOR attributes
+``directional_field_0 .. N-1`` (extrinsic vectors, in object space, of the polygon's
+first triangle), and the ID property ``mesh["directional_field"] = {"N": ..., "method": ...}``.
+"""
+
+import numpy as np
+
+FIELD_PREFIX = "directional_field_"
+FIELD_PROPERTY = "directional_field"
+
+
+class BlenderMeshError(Exception):
+    """The object cannot be read as a mesh (shown to the user as an error report)."""
+
+
+def read_mesh(obj, depsgraph=None, evaluated=False):
+    """Arrays of a mesh object, in object space.
+
+    Returns
+    -------
+    V : (nV, 3) float64
+    F : (nT, 3) int64, loop triangles.
+    triangle_polygon : (nT,) int64, polygon of every triangle.
+    """
+    if obj is None or obj.type != 'MESH':
+        raise BlenderMeshError("The active object is not a mesh.")
+    if obj.mode == 'EDIT':
+        obj.update_from_editmode()
+    if evaluated:
+        if depsgraph is None:
+            raise BlenderMeshError("Evaluating modifiers needs a depsgraph.")
+        owner = obj.evaluated_get(depsgraph)
+        mesh = owner.to_mesh()
+    else:
+        owner, mesh = None, obj.data
+    try:
+        n_v = len(mesh.vertices)
+        positions = np.empty(3 * n_v, dtype=np.float32)
+        if n_v:
+            mesh.attributes["position"].data.foreach_get("vector", positions)
+        mesh.calc_loop_triangles()
+        n_t = len(mesh.loop_triangles)
+        tris = np.empty(3 * n_t, dtype=np.int32)
+        poly = np.empty(n_t, dtype=np.int32)
+        mesh.loop_triangles.foreach_get("vertices", tris)
+        mesh.loop_triangles.foreach_get("polygon_index", poly)
+    finally:
+        if owner is not None:
+            owner.to_mesh_clear()
+    return (positions.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3).astype(np.int64),
+            poly.astype(np.int64))
+
+
+def edge_flags(mesh, name):
+    """(nEdges,) bool of a Blender edge flag: 'select', 'use_seam' or the 'sharp_edge' attribute."""
+    n = len(mesh.edges)
+    if name == "sharp_edge":
+        attr = mesh.attributes.get("sharp_edge")
+        out = np.zeros(n, dtype=bool)
+        if attr is not None and attr.domain == 'EDGE':
+            attr.data.foreach_get("value", out)
+        return out
+    out = np.zeros(n, dtype=bool)
+    mesh.edges.foreach_get(name, out)
+    return out
+
+
+def blender_edges_to_core(mesh, trimesh, flags):
+    """Map a per-Blender-edge bool array onto the core mesh's edges (by end points)."""
+    n = len(mesh.edges)
+    ev = np.empty(2 * n, dtype=np.int32)
+    mesh.edges.foreach_get("vertices", ev)
+    ev = ev.reshape(-1, 2).astype(np.int64)[flags]
+    nV = len(trimesh.V)
+    key = np.minimum(trimesh.EV[:, 0], trimesh.EV[:, 1]) * nV + np.maximum(trimesh.EV[:, 0], trimesh.EV[:, 1])
+    wanted = np.minimum(ev[:, 0], ev[:, 1]) * nV + np.maximum(ev[:, 0], ev[:, 1])
+    return np.isin(key, wanted)
+
+
+def store_field(mesh, vectors, triangle_polygon, method):
+    """Write a field (nT, N, 3) float onto the mesh as face attributes (replacing any older one)."""
+    clear_field(mesh)
+    n_poly = len(mesh.polygons)
+    N = vectors.shape[1]
+    _, first = np.unique(triangle_polygon, return_index=True)
+    per_polygon = np.zeros((n_poly, N, 3), dtype=np.float32)
+    per_polygon[triangle_polygon[first]] = vectors[first]
+    for k in range(N):
+        attr = mesh.attributes.new(FIELD_PREFIX + str(k), 'FLOAT_VECTOR', 'FACE')
+        attr.data.foreach_set("vector", np.ascontiguousarray(per_polygon[:, k]).ravel())
+    mesh[FIELD_PROPERTY] = {"N": int(N), "method": str(method)}
+
+
+def clear_field(mesh):
+    for attr in [a for a in mesh.attributes if a.name.startswith(FIELD_PREFIX)]:
+        mesh.attributes.remove(mesh.attributes[attr.name])
+    if FIELD_PROPERTY in mesh:
+        del mesh[FIELD_PROPERTY]
+
+
+def has_field(mesh):
+    return FIELD_PROPERTY in mesh and all(
+        FIELD_PREFIX + str(k) in mesh.attributes for k in range(int(mesh[FIELD_PROPERTY]["N"]))
+    )
+
+
+def load_field(mesh, triangle_polygon):
+    """The stored field as (nT, N, 3) float64 extrinsic vectors per triangle, and N."""
+    if not has_field(mesh):
+        raise BlenderMeshError("The mesh has no directional field yet: design one first (Directional > Field).")
+    N = int(mesh[FIELD_PROPERTY]["N"])
+    n_poly = len(mesh.polygons)
+    buf = np.empty(3 * n_poly, dtype=np.float32)
+    per_polygon = np.empty((n_poly, N, 3))
+    for k in range(N):
+        mesh.attributes[FIELD_PREFIX + str(k)].data.foreach_get("vector", buf)
+        per_polygon[:, k] = buf.reshape(-1, 3)
+    return per_polygon[triangle_polygon], N

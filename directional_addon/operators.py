@@ -1,0 +1,441 @@
+"""Operators: design a field, show what it is made of, read and write Directional's files.
+
+Every operator reads the active mesh into the core's arrays, calls the core, and
+writes new data (result objects, attributes, colour layers); errors from the core or
+from the mesh become an error report and the operator cancels with nothing created.
+"""
+
+import math
+import os
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy_extras.io_utils import ExportHelper, ImportHelper
+
+from . import mesh_data, results
+
+
+def _core():
+    from .. import core  # heavy (scipy): imported when an operator runs
+
+    return core
+
+
+class _MeshOperator:
+    """Shared poll and error handling for operators on the active mesh object."""
+
+    needs_field = False
+
+    @classmethod
+    def poll(cls, context):
+        ob = context.active_object
+        if ob is None or ob.type != 'MESH':
+            cls.poll_message_set("The active object must be a mesh")
+            return False
+        if cls.needs_field and not mesh_data.has_field(ob.data):
+            cls.poll_message_set("Design or import a field first (Directional > Field)")
+            return False
+        return True
+
+    def execute(self, context):
+        core = _core()
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        try:
+            return self.run(context, core)
+        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        finally:
+            wm.progress_end()
+
+    def source_field(self, context, core):
+        """TriMesh, face bundle and stored field (CartesianField) of the active object."""
+        ob = context.active_object
+        V, F, poly = mesh_data.read_mesh(ob)
+        mesh = core.TriMesh(V, F)
+        bundle = core.FaceTangentBundle(mesh)
+        vectors, _ = mesh_data.load_field(ob.data, poly)
+        return mesh, bundle, core.CartesianField.from_extrinsic(bundle, vectors), poly
+
+
+def _mean_edge_length(mesh):
+    return float(np.linalg.norm(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], axis=1).mean())
+
+
+# --------------------------------------------------------------------- design
+class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.design_field"
+    bl_label = "Design Field"
+    bl_description = "Design a smooth directional field on the active mesh, aligned to the chosen edges"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    method: EnumProperty(
+        name="Method",
+        description="How the field is computed",
+        items=[('POWER', "Power Field",
+                "Smoothest N-RoSy (Knoeppel et al. 2013); globally optimal when nothing constrains it")],
+        default='POWER',
+    )
+    N: IntProperty(name="N", description="Number of directions per face (4: a cross field)",
+                   default=4, min=1, max=12)
+    align_boundary: BoolProperty(name="Boundaries", description="Align to the mesh boundary", default=True)
+    align_sharp: BoolProperty(name="Marked Sharp", description="Align to edges marked sharp", default=True)
+    align_seams: BoolProperty(name="Marked Seams", description="Align to edges marked as UV seams", default=False)
+    align_selected: BoolProperty(name="Selected Edges", description="Align to the selected edges", default=False)
+    align_by_angle: BoolProperty(name="Sharp by Angle",
+                                 description="Align to edges whose faces meet at more than the sharp angle",
+                                 default=False)
+    sharp_angle: FloatProperty(name="Sharp Angle", description="Dihedral angle above which an edge is sharp",
+                               subtype='ANGLE', default=math.radians(45), min=0.0, max=math.pi)
+    constraint: EnumProperty(
+        name="Constraints",
+        description="How strictly the field follows the chosen edges",
+        items=[('HARD', "Exact", "The field follows the edges exactly"),
+               ('SOFT', "Soft", "The field trades alignment for smoothness")],
+        default='HARD',
+    )
+    alignment_weight: FloatProperty(name="Alignment Weight",
+                                    description="Weight of soft alignment against smoothness",
+                                    default=1.0, min=1e-4, max=1e4, soft_max=100.0)
+
+    def run(self, context, core):
+        ob = context.active_object
+        V, F, poly = mesh_data.read_mesh(ob)
+        mesh = core.TriMesh(V, F)
+        context.window_manager.progress_update(20)
+        chosen = np.zeros(mesh.n_edges, dtype=bool)
+        if self.align_boundary:
+            chosen |= mesh.is_boundary_edge
+        if self.align_by_angle:
+            chosen |= core.sharp_edges(mesh, self.sharp_angle)
+        for flag, name in ((self.align_sharp, "sharp_edge"), (self.align_seams, "use_seam"),
+                           (self.align_selected, "select")):
+            if flag:
+                marked = mesh_data.edge_flags(ob.data, name)
+                if name == "select" and not marked.any():
+                    raise mesh_data.BlenderMeshError(
+                        "No edges are selected: select the edges to align to, or turn off 'Selected Edges'.")
+                chosen |= mesh_data.blender_edges_to_core(ob.data, mesh, marked)
+        bundle = core.FaceTangentBundle(mesh)
+        if chosen.any():
+            faces, directions = core.edge_constraints(mesh, chosen)
+            weights = np.full(len(faces), self.alignment_weight)
+            field = core.power_field(bundle, self.N, faces, directions,
+                                     hard=self.constraint == 'HARD', weights=weights)
+        else:
+            faces = ()
+            field = core.power_field(bundle, self.N)
+        context.window_manager.progress_update(70)
+        raw = field.raw / np.maximum(np.abs(field.raw), 1e-300)
+        mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), raw), poly, "power")
+        matched = core.principal_matching(field)
+        aligned = f"aligned on {len(faces)} faces" if len(faces) else "unconstrained (globally optimal)"
+        self.report({'INFO'}, f"Designed a {self.N}-field, {aligned}; {len(matched.sing_indices)} singularities.")
+        return {'FINISHED'}
+
+
+# ----------------------------------------------------------------- singularities
+def write_singularities(context, source, N, vertices, numerators, radius, as_point_cloud):
+    """Singularity markers as a new point object, coloured by index; returns the object."""
+    core = _core()
+    results.remove_previous(source, "singularities")
+    V = np.empty(3 * len(source.data.vertices), dtype=np.float32)
+    source.data.attributes["position"].data.foreach_get("vector", V)
+    points = V.reshape(-1, 3)[vertices]
+    data = results.new_mesh(source.name + ".singularities", points)
+    results.set_point_attribute(data, "index", 'INT', np.asarray(numerators, np.int32))
+    results.set_point_attribute(data, "radius", 'FLOAT', np.full(len(points), radius, np.float32))
+    results.set_color_attribute(data, "Color", core.singularity_colors(numerators, N), 'POINT')
+    ob = results.link_result(context, source, "singularities", data, source.name + ".singularities")
+    ob["directional_N"] = int(N)
+    if as_point_cloud and len(points):
+        try:
+            with context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
+                                       selected_editable_objects=[ob]):
+                bpy.ops.object.convert(target='POINTCLOUD')
+        except RuntimeError:
+            pass  # keep the vertex-only mesh where this Blender cannot convert
+    return ob
+
+
+class DIRECTIONAL_OT_show_singularities(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.show_singularities"
+    bl_label = "Show Singularities"
+    bl_description = ("Mark the singularities of the field as coloured points (red: -1/N, green: +1/N) "
+                      "and store their indices as a vertex attribute")
+    bl_options = {'REGISTER', 'UNDO'}
+    needs_field = True
+
+    radius: FloatProperty(name="Radius", description="Marker radius, in mean edge lengths",
+                          default=0.6, min=0.01, max=100.0, subtype='FACTOR')
+    as_point_cloud: BoolProperty(name="Point Cloud", description="Make the markers a point cloud object",
+                                 default=True)
+
+    def run(self, context, core):
+        ob = context.active_object
+        mesh, bundle, field, _ = self.source_field(context, core)
+        matched = core.principal_matching(field)
+        per_vertex = np.zeros(len(mesh.V), dtype=np.int32)
+        per_vertex[matched.sing_local_cycles] = matched.sing_indices
+        results.set_point_attribute(ob.data, "directional_singularity", 'INT', per_vertex)
+        write_singularities(context, ob, field.N, matched.sing_local_cycles, matched.sing_indices,
+                            self.radius * _mean_edge_length(mesh), self.as_point_cloud)
+        total = int(matched.sing_indices.sum() + matched.boundary_indices.sum())
+        self.report({'INFO'}, f"{len(matched.sing_indices)} singularities; indices sum to {total}/{field.N}.")
+        return {'FINISHED'}
+
+
+# ----------------------------------------------------------------------- glyphs
+class DIRECTIONAL_OT_show_glyphs(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.show_glyphs"
+    bl_label = "Show Glyphs"
+    bl_description = "Draw the field as arrows or segments in a new mesh object, coloured by direction"
+    bl_options = {'REGISTER', 'UNDO'}
+    needs_field = True
+
+    kind: EnumProperty(name="Shape", description="Shape of each glyph",
+                       items=[('ARROW', "Arrows", "An arrow per vector"), ('LINE', "Segments", "A thin bar per vector")],
+                       default='ARROW')
+    length: FloatProperty(name="Length", description="Glyph length, in mean edge lengths",
+                          default=0.8, min=0.01, max=100.0, subtype='FACTOR')
+    sparsity: FloatProperty(name="Sparsity", description="Draw about one face in this many",
+                            default=1.0, min=1.0, max=1000.0)
+
+    def run(self, context, core):
+        ob = context.active_object
+        mesh, bundle, field, _ = self.source_field(context, core)
+        V, F, _, vector = core.glyph_mesh(field, length=self.length * _mean_edge_length(mesh),
+                                          sparsity=self.sparsity, kind=self.kind.lower())
+        results.remove_previous(ob, "glyphs")
+        data = results.new_mesh(ob.name + ".glyphs", V, F)
+        colors = core.direction_colors(field.N)[vector]
+        results.set_color_attribute(data, "Color", results.face_values_to_corners(data, colors), 'CORNER')
+        results.link_result(context, ob, "glyphs", data, ob.name + ".glyphs")
+        self.report({'INFO'}, f"{len(F)} glyph triangles.")
+        return {'FINISHED'}
+
+
+# ------------------------------------------------------------------ streamlines
+class DIRECTIONAL_OT_trace_streamlines(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.trace_streamlines"
+    bl_label = "Trace Streamlines"
+    bl_description = "Trace the field's streamlines into a new grease-pencil object, one stroke per line"
+    bl_options = {'REGISTER', 'UNDO'}
+    needs_field = True
+
+    seeds: IntProperty(name="Seeds", description="About how many seed points", default=200, min=1, max=100000)
+    seeding: EnumProperty(name="Seeding", description="How seed points are spread",
+                          items=[('POISSON', "Even", "Poisson-disk: seeds evenly spaced"),
+                                 ('UNIFORM', "Random", "Uniformly random seeds")], default='POISSON')
+    thickness: FloatProperty(name="Thickness", description="Stroke radius, in mean edge lengths",
+                             default=0.05, min=0.001, max=10.0, subtype='FACTOR')
+    seed: IntProperty(name="Random Seed", description="Seed of the random sampling", default=0, min=0)
+
+    def run(self, context, core):
+        ob = context.active_object
+        mesh, bundle, field, _ = self.source_field(context, core)
+        lines = core.trace_streamlines(field, n_seeds=self.seeds, seeding=self.seeding.lower(), seed=self.seed)
+        polylines = [p for p in lines.lines() if len(p) > 1]
+        keep = np.diff(lines.offsets) > 1
+        colors = core.direction_colors(field.N)[lines.line_direction[keep]]
+        results.remove_previous(ob, "streamlines")
+        data = results.new_strokes(ob.name + ".streamlines", polylines, colors,
+                                   self.thickness * _mean_edge_length(mesh))
+        results.link_result(context, ob, "streamlines", data, ob.name + ".streamlines")
+        self.report({'INFO'}, f"{len(polylines)} streamlines.")
+        return {'FINISHED'}
+
+
+# ----------------------------------------------------------------------- scalars
+SCALARS = [
+    ('INDEX', "Singularity Index", "Index of every vertex (per vertex)"),
+    ('CURL', "Curl", "Largest curl of the matched vectors across the face's edges (per face)"),
+    ('SMOOTHNESS', "Smoothness Energy", "Dirichlet energy of the power field around each face (per face)"),
+    ('EFFORT', "Effort", "Mean absolute matching effort across the face's edges (per face)"),
+]
+
+
+class DIRECTIONAL_OT_show_scalar(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.show_scalar"
+    bl_label = "Show Scalar"
+    bl_description = "Colour the mesh by a quantity of the field (a new, active colour attribute)"
+    bl_options = {'REGISTER', 'UNDO'}
+    needs_field = True
+
+    quantity: EnumProperty(name="Quantity", description="What to show", items=SCALARS, default='CURL')
+
+    def run(self, context, core):
+        ob = context.active_object
+        mesh, bundle, field, poly = self.source_field(context, core)
+        matched = core.principal_matching(field)
+        name = "directional_" + self.quantity.lower()
+        if self.quantity == 'INDEX':
+            values = np.zeros(len(mesh.V))
+            values[matched.sing_local_cycles] = matched.sing_indices / field.N
+            results.set_point_attribute(ob.data, name + "_value", 'FLOAT', values.astype(np.float32))
+            results.set_color_attribute(ob.data, name, core.scalar_colors(values, "coolwarm"), 'POINT')
+            self.report({'INFO'}, "Singularity index per vertex.")
+            return {'FINISHED'}
+        if self.quantity == 'CURL':
+            per_adjacency = np.abs(core.curl(matched)).max(axis=1)
+        elif self.quantity == 'EFFORT':
+            per_adjacency = np.abs(matched.effort)
+        else:
+            power = core.raw_to_power(field.raw)
+            c = bundle.connection ** field.N
+            f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
+            per_adjacency = bundle.connection_weights * np.abs(power[g] - c * power[f]) ** 2
+        reduce = np.maximum if self.quantity == 'CURL' else np.add
+        per_face = np.zeros(bundle.n_spaces)
+        for side in (0, 1):
+            reduce.at(per_face, bundle.adjacency[:, side], per_adjacency)
+        if self.quantity == 'EFFORT':
+            per_face /= np.maximum(np.bincount(bundle.adjacency.ravel(), minlength=bundle.n_spaces), 1)
+        per_polygon = np.zeros(len(ob.data.polygons))
+        np.maximum.at(per_polygon, poly, per_face)
+        attr = ob.data.attributes.get(name + "_value")
+        if attr is not None:
+            ob.data.attributes.remove(attr)
+        ob.data.attributes.new(name + "_value", 'FLOAT', 'FACE').data.foreach_set(
+            "value", per_polygon.astype(np.float32))
+        rgb = core.scalar_colors(per_polygon, "viridis")
+        results.set_color_attribute(ob.data, name, results.face_values_to_corners(ob.data, rgb), 'CORNER')
+        self.report({'INFO'}, f"{self.quantity.title()}: max {per_polygon.max():.3g}.")
+        return {'FINISHED'}
+
+
+# ---------------------------------------------------------------------- files
+FILE_FORMATS = [
+    ('RAWFIELD', "Raw Field (.rawfield)", "The field's vectors, one line per face"),
+    ('SINGS', "Singularities (.sings)", "Singular vertices and their index numerators"),
+    ('MATCHING', "Matching (.matching)", "Principal matching across every edge"),
+]
+
+
+class DIRECTIONAL_OT_import_field(_MeshOperator, ImportHelper, bpy.types.Operator):
+    bl_idname = "directional.import_field"
+    bl_label = "Import Directional Field"
+    bl_description = ("Read a Directional .rawfield (stored on the active mesh), .sings (shown as points) "
+                      "or .matching (stored as an edge attribute)")
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filename_ext = ".rawfield"
+    filter_glob: StringProperty(default="*.rawfield;*.sings;*.matching", options={'HIDDEN'})
+
+    def run(self, context, core):
+        ob = context.active_object
+        path = self.filepath
+        ext = os.path.splitext(path)[1].lower()
+        V, F, poly = mesh_data.read_mesh(ob)
+        mesh = core.TriMesh(V, F)
+        if ext == ".rawfield":
+            N, vectors = core.read_raw_field(path)
+            if len(vectors) != mesh.n_faces:
+                raise mesh_data.BlenderMeshError(
+                    f"{os.path.basename(path)} has {len(vectors)} faces but the mesh has {mesh.n_faces} triangles.")
+            mesh_data.store_field(ob.data, vectors, poly, "imported")
+            self.report({'INFO'}, f"Imported a {N}-field.")
+        elif ext == ".sings":
+            N, vertices, numerators = core.read_singularities(path)
+            if len(vertices) and vertices.max() >= len(mesh.V):
+                raise mesh_data.BlenderMeshError(
+                    f"{os.path.basename(path)} names vertex {vertices.max()} but the mesh has {len(mesh.V)}.")
+            write_singularities(context, ob, N, vertices, numerators, 0.6 * _mean_edge_length(mesh), True)
+            self.report({'INFO'}, f"Imported {len(vertices)} singularities.")
+        elif ext == ".matching":
+            N, EF, EV, matching, FE = core.read_matching(path)
+            nV = len(mesh.V)
+            ours = np.minimum(mesh.EV[:, 0], mesh.EV[:, 1]) * nV + np.maximum(mesh.EV[:, 0], mesh.EV[:, 1])
+            theirs = np.minimum(EV[:, 0], EV[:, 1]) * nV + np.maximum(EV[:, 0], EV[:, 1])
+            if len(EV) != mesh.n_edges or not np.array_equal(np.sort(ours), np.sort(theirs)):
+                raise mesh_data.BlenderMeshError(f"{os.path.basename(path)} does not match this mesh's edges.")
+            n = len(ob.data.edges)
+            bev = np.empty(2 * n, dtype=np.int32)
+            ob.data.edges.foreach_get("vertices", bev)
+            bev = bev.reshape(-1, 2).astype(np.int64)
+            bkey = np.minimum(bev[:, 0], bev[:, 1]) * nV + np.maximum(bev[:, 0], bev[:, 1])
+            order = np.argsort(theirs)
+            at = order[np.searchsorted(theirs[order], bkey)]
+            # orient every value from the lower to the higher vertex id
+            value = np.where(EV[at, 0] < EV[at, 1], matching[at], -matching[at]).astype(np.int32)
+            attr = ob.data.attributes.get("directional_matching")
+            if attr is not None:
+                ob.data.attributes.remove(attr)
+            ob.data.attributes.new("directional_matching", 'INT', 'EDGE').data.foreach_set("value", value)
+            self.report({'INFO'}, f"Imported the matching of a {N}-field.")
+        else:
+            raise mesh_data.BlenderMeshError("Choose a .rawfield, .sings or .matching file.")
+        return {'FINISHED'}
+
+
+class DIRECTIONAL_OT_export_field(_MeshOperator, ExportHelper, bpy.types.Operator):
+    bl_idname = "directional.export_field"
+    bl_label = "Export Directional Field"
+    bl_description = "Write the active mesh's field, its singularities or its matching in Directional's formats"
+    bl_options = {'REGISTER'}
+    needs_field = True
+
+    filename_ext = ".rawfield"
+    filter_glob: StringProperty(default="*.rawfield;*.sings;*.matching", options={'HIDDEN'})
+    file_format: EnumProperty(name="Format", description="What to write", items=FILE_FORMATS, default='RAWFIELD')
+    full_precision: BoolProperty(name="Full Precision",
+                                 description="Write 17 significant digits instead of Directional's 6",
+                                 default=False)
+
+    def check(self, context):
+        ext = "." + self.file_format.lower()
+        changed = not self.filepath.endswith(ext)
+        if changed:
+            self.filepath = os.path.splitext(self.filepath)[0] + ext
+        self.filename_ext = ext
+        return changed
+
+    def run(self, context, core):
+        mesh, bundle, field, _ = self.source_field(context, core)
+        path = os.path.splitext(self.filepath)[0] + "." + self.file_format.lower()
+        if self.file_format == 'RAWFIELD':
+            core.write_raw_field(path, field.extrinsic(), precision=17 if self.full_precision else None)
+        else:
+            matched = core.principal_matching(field)
+            if self.file_format == 'SINGS':
+                core.write_singularities(path, field.N, matched.sing_local_cycles, matched.sing_indices)
+            else:
+                per_edge = np.full(mesh.n_edges, -1, dtype=np.int64)
+                per_edge[bundle.inner_edges] = matched.matching
+                core.write_matching(path, field.N, mesh.EF, mesh.EV, per_edge, mesh.FE)
+        self.report({'INFO'}, f"Wrote {path}")
+        return {'FINISHED'}
+
+
+def menu_import(self, context):
+    self.layout.operator(DIRECTIONAL_OT_import_field.bl_idname, text="Directional Field (.rawfield/.sings/.matching)")
+
+
+def menu_export(self, context):
+    self.layout.operator(DIRECTIONAL_OT_export_field.bl_idname, text="Directional Field (.rawfield/.sings/.matching)")
+
+
+classes = (
+    DIRECTIONAL_OT_design_field,
+    DIRECTIONAL_OT_show_singularities,
+    DIRECTIONAL_OT_show_glyphs,
+    DIRECTIONAL_OT_trace_streamlines,
+    DIRECTIONAL_OT_show_scalar,
+    DIRECTIONAL_OT_import_field,
+    DIRECTIONAL_OT_export_field,
+)
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
+
+def register():
+    _register_classes()
+    bpy.types.TOPBAR_MT_file_import.append(menu_import)
+    bpy.types.TOPBAR_MT_file_export.append(menu_export)
+
+
+def unregister():
+    bpy.types.TOPBAR_MT_file_export.remove(menu_export)
+    bpy.types.TOPBAR_MT_file_import.remove(menu_import)
+    _unregister_classes()

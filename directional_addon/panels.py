@@ -1,0 +1,71 @@
+"""The "Directional" tab of the 3D viewport sidebar, in the order of the workflow."""
+
+import bpy
+
+from . import mesh_data
+from .properties import DESIGN_SETTINGS
+
+
+class _DirectionalPanel:
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = "Directional"
+
+    @classmethod
+    def poll(cls, context):
+        return context.active_object is not None and context.active_object.type == 'MESH'
+
+
+class VIEW3D_PT_directional_field(_DirectionalPanel, bpy.types.Panel):
+    bl_label = "Field"
+
+    def draw(self, context):
+        settings = context.scene.directional
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(settings, "N")
+        col = layout.column(heading="Align to")
+        for name in ("align_boundary", "align_sharp", "align_seams", "align_selected", "align_by_angle"):
+            col.prop(settings, name)
+        row = layout.row()
+        row.active = settings.align_by_angle
+        row.prop(settings, "sharp_angle")
+        layout.prop(settings, "constraint")
+        row = layout.row()
+        row.active = settings.constraint == 'SOFT'
+        row.prop(settings, "alignment_weight")
+        op = layout.operator("directional.design_field", icon='FORCE_MAGNETIC')
+        for name in DESIGN_SETTINGS:
+            setattr(op, name, getattr(settings, name))
+        mesh = context.active_object.data
+        if mesh_data.has_field(mesh):
+            layout.label(text=f"Stored: {mesh[mesh_data.FIELD_PROPERTY]['N']}-field "
+                              f"({mesh[mesh_data.FIELD_PROPERTY]['method']})", icon='CHECKMARK')
+
+
+class VIEW3D_PT_directional_singularities(_DirectionalPanel, bpy.types.Panel):
+    bl_label = "Singularities"
+
+    def draw(self, context):
+        self.layout.operator("directional.show_singularities", icon='PARTICLE_POINT')
+
+
+class VIEW3D_PT_directional_visualize(_DirectionalPanel, bpy.types.Panel):
+    bl_label = "Visualize"
+
+    def draw(self, context):
+        settings = context.scene.directional
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(settings, "glyph_sparsity")
+        layout.operator("directional.show_glyphs", icon='EMPTY_SINGLE_ARROW').sparsity = settings.glyph_sparsity
+        layout.prop(settings, "streamline_seeds")
+        layout.operator("directional.trace_streamlines", icon='STROKE').seeds = settings.streamline_seeds
+        layout.operator_menu_enum("directional.show_scalar", "quantity", icon='COLOR')
+        row = layout.row(align=True)
+        row.operator("directional.import_field", icon='IMPORT')
+        row.operator("directional.export_field", icon='EXPORT')
+
+
+classes = (VIEW3D_PT_directional_field, VIEW3D_PT_directional_singularities, VIEW3D_PT_directional_visualize)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -1,0 +1,45 @@
+"""Scene settings shown in the sidebar panel and passed to the operators."""
+
+import math
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
+
+
+class DirectionalSettings(bpy.types.PropertyGroup):
+    N: IntProperty(name="N", description="Number of directions per face (4: a cross field)",
+                   default=4, min=1, max=12)
+    align_boundary: BoolProperty(name="Boundaries", description="Align to the mesh boundary", default=True)
+    align_sharp: BoolProperty(name="Marked Sharp", description="Align to edges marked sharp", default=True)
+    align_seams: BoolProperty(name="Marked Seams", description="Align to edges marked as UV seams", default=False)
+    align_selected: BoolProperty(name="Selected Edges", description="Align to the selected edges", default=False)
+    align_by_angle: BoolProperty(name="Sharp by Angle",
+                                 description="Align to edges whose faces meet at more than the sharp angle",
+                                 default=False)
+    sharp_angle: FloatProperty(name="Sharp Angle", description="Dihedral angle above which an edge is sharp",
+                               subtype='ANGLE', default=math.radians(45), min=0.0, max=math.pi)
+    constraint: EnumProperty(
+        name="Constraints", description="How strictly the field follows the chosen edges",
+        items=[('HARD', "Exact", "The field follows the edges exactly"),
+               ('SOFT', "Soft", "The field trades alignment for smoothness")],
+        default='HARD')
+    alignment_weight: FloatProperty(name="Alignment Weight", description="Weight of soft alignment against smoothness",
+                                    default=1.0, min=1e-4, max=1e4, soft_max=100.0)
+    glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
+                                  default=1.0, min=1.0, max=1000.0)
+    streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",
+                                  default=200, min=1, max=100000)
+
+
+DESIGN_SETTINGS = ("N", "align_boundary", "align_sharp", "align_seams", "align_selected",
+                   "align_by_angle", "sharp_angle", "constraint", "alignment_weight")
+
+
+def register():
+    bpy.utils.register_class(DirectionalSettings)
+    bpy.types.Scene.directional = PointerProperty(type=DirectionalSettings)
+
+
+def unregister():
+    del bpy.types.Scene.directional
+    bpy.utils.unregister_class(DirectionalSettings)
