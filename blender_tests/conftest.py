@@ -7,10 +7,12 @@ the wheels bundled in the zip are what runs.
 """
 
 import glob
+import importlib
 import os
 import sys
 import tempfile
 
+import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -37,27 +39,25 @@ def _zip_path():
 def extension():
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.extensions.package_install_files(filepath=_zip_path(), repo="user_default", enable_on_install=True)
-    module = sys.modules.get(MODULE)
-    assert module is not None, "the extension did not enable"
-    assert "scipy" in sys.modules or True
-    yield module
+    assert MODULE in sys.modules, "the extension did not enable"
+    yield sys.modules[MODULE]
+    # Blender 4.5 hangs at exit while add-on classes stay registered
     bpy.ops.preferences.addon_disable(module=MODULE)
 
 
-@pytest.fixture()
+@pytest.fixture(scope="session")
 def core(extension):
-    return sys.modules[MODULE + ".core"] if MODULE + ".core" in sys.modules else __import__(MODULE + ".core", fromlist=["x"])
+    return importlib.import_module(MODULE + ".core")
 
 
 @pytest.fixture(autouse=True)
 def empty_scene(extension):
-    for ob in list(bpy.data.objects):
-        bpy.data.objects.remove(ob, do_unlink=True)
-    for collection in (bpy.data.meshes, bpy.data.materials):
-        for item in list(collection):
-            if item.users == 0:
-                collection.remove(item)
+    """Remove every object and data-block a test made (factory settings would also
+    reset the preferences and so disable the extension)."""
     yield
+    kinds = ["objects", "meshes", "materials", "pointclouds", "grease_pencils", "grease_pencils_v3"]
+    ids = [item for kind in kinds if hasattr(bpy.data, kind) for item in getattr(bpy.data, kind)]
+    bpy.data.batch_remove(ids)
 
 
 def run(op, ob, **kwargs):
@@ -65,3 +65,42 @@ def run(op, ob, **kwargs):
     with bpy.context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
                                    selected_editable_objects=[ob]):
         return op(**kwargs)
+
+
+def mesh_object(name, V, faces):
+    """A new mesh object from positions and a list of polygons."""
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata([tuple(v) for v in np.asarray(V, float)], [], [list(map(int, f)) for f in faces])
+    mesh.update()
+    ob = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def arrays(ob):
+    """(V (n,3) float64, triangles (m,3) int64, triangle polygon (m,)) of a mesh object."""
+    me = ob.data
+    V = np.empty(3 * len(me.vertices), np.float32)
+    me.attributes["position"].data.foreach_get("vector", V)
+    me.calc_loop_triangles()
+    T = np.empty(3 * len(me.loop_triangles), np.int32)
+    me.loop_triangles.foreach_get("vertices", T)
+    P = np.empty(len(me.loop_triangles), np.int32)
+    me.loop_triangles.foreach_get("polygon_index", P)
+    return V.reshape(-1, 3).astype(float), T.reshape(-1, 3).astype(np.int64), P.astype(np.int64)
+
+
+def geometry_snapshot(ob):
+    """Everything that defines the source mesh's geometry, to check it is left untouched."""
+    me = ob.data
+    V = np.empty(3 * len(me.vertices), np.float32)
+    if len(me.vertices):
+        me.attributes["position"].data.foreach_get("vector", V)
+    loops = np.empty(len(me.loops), np.int32)
+    if len(me.loops):
+        me.attributes[".corner_vert"].data.foreach_get("value", loops)
+    starts = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    edges = np.empty(2 * len(me.edges), np.int32)
+    me.edges.foreach_get("vertices", edges)
+    return V.tobytes(), loops.tobytes(), starts.tobytes(), edges.tobytes(), tuple(ob.matrix_world)

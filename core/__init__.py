@@ -31,6 +31,7 @@ from .field_io import (
 )
 from .matching import curl, curl_matching, effort_to_indices, principal_matching
 from .mesh_io import PolygonMesh, read_mesh, write_mesh
+from .polygon_groups import PolygonGroups, polygon_groups
 from .power_field import (
     PowerFieldSolver,
     connection_laplacian,

@@ -74,15 +74,18 @@ class PowerFieldSolver:
         Soft-constraint weights (default 1).
     smoothness : float
         Weight of the smoothness energy against the soft constraints.
+    groups : PolygonGroups, optional
+        Triangles of one polygon share one field (related by parallel transport): the
+        unknowns are per polygon. A polygon takes the first constraint among its triangles.
 
     Components of the mesh without a constrained space get their globally optimal field
     (see :func:`power_field`).
     """
 
-    def __init__(self, bundle, N, spaces=(), hard=True, weights=None, smoothness=1.0):
+    def __init__(self, bundle, N, spaces=(), hard=True, weights=None, smoothness=1.0, groups=None):
         if int(N) < 1:
             raise FieldError(f"N must be at least 1, got {N}.")
-        self.bundle, self.N, self.hard = bundle, int(N), bool(hard)
+        self.bundle, self.N, self.hard, self.groups = bundle, int(N), bool(hard), groups
         n = bundle.n_spaces
         spaces = np.asarray(spaces, dtype=np.int64).ravel()
         if spaces.size and (spaces.min() < 0 or spaces.max() >= n):
@@ -97,49 +100,71 @@ class PowerFieldSolver:
         if smoothness <= 0:
             raise FieldError("The smoothness weight must be positive.")
         self.spaces, self.weights, self.smoothness = spaces, weights, float(smoothness)
+        self._given_spaces = spaces
+        self._kept = np.arange(spaces.size)
+
         L = connection_laplacian(bundle, self.N)
-        component = bundle.space_component
+        masses, component = bundle.masses, bundle.space_component
+        self._unknown_of_constraint = spaces
+        self._phase = np.ones(spaces.size, dtype=np.complex128)
+        if groups is not None:
+            P = groups.expansion(self.N)
+            L = (P.conj().T @ L @ P).tocsc()
+            masses = np.bincount(groups.triangle_polygon, weights=masses, minlength=groups.n_polygons)
+            component = component[groups.reference]
+            unknown = groups.triangle_polygon[spaces]
+            _, first = np.unique(unknown, return_index=True)
+            keep = np.sort(first)
+            self._kept = keep
+            self.spaces, self.weights = spaces[keep], weights[keep]
+            self._unknown_of_constraint = unknown[keep]
+            self._phase = np.conj(groups.transport[self.spaces] ** self.N)
+        n_unknowns = L.shape[0]
+        constrained_unknowns = self._unknown_of_constraint
+        self._n_unknowns = n_unknowns
         constrained = np.zeros(max(component.max() + 1, 1), dtype=bool)
-        constrained[component[spaces]] = True
-        self._free_optimal = {}
+        constrained[component[constrained_unknowns]] = True
+        self._free_optimal = []
         for c in np.flatnonzero(~constrained):
             ids = np.flatnonzero(component == c)
-            self._free_optimal[c] = (ids, _smallest_eigenvector(L[ids][:, ids].tocsc(), bundle.masses[ids]))
+            self._free_optimal.append((ids, _smallest_eigenvector(L[ids][:, ids].tocsc(), masses[ids])))
         solve_ids = np.flatnonzero(constrained[component])
         self._solve_ids = solve_ids
         if hard:
-            free = np.setdiff1d(solve_ids, spaces)
+            free = np.setdiff1d(solve_ids, constrained_unknowns)
             self._free = free
-            self._coupling = L[free][:, spaces]
+            self._coupling = L[free][:, constrained_unknowns]
             self._lu = factorize(L[free][:, free]) if free.size else None
         else:
-            position = np.full(n, -1, dtype=np.int64)
+            position = np.full(n_unknowns, -1, dtype=np.int64)
             position[solve_ids] = np.arange(solve_ids.size)
-            self._position = position
-            C = sp.coo_matrix((weights, (position[spaces], position[spaces])), shape=(solve_ids.size,) * 2)
+            self._position = position[constrained_unknowns]
+            C = sp.coo_matrix((self.weights, (self._position, self._position)), shape=(solve_ids.size,) * 2)
             self._lu = factorize(self.smoothness * L[solve_ids][:, solve_ids] + C)
 
     def solve(self, vectors=None):
         """Power field for the given constraint directions.
 
         vectors : (k,) complex (intrinsic) or (k, 3) float (extrinsic), one non-zero
-        direction per constrained space. Returns a power CartesianField; its magnitudes are
-        those of the solution (``|y| = 1`` on hard constraints).
+        direction per constrained space given to the constructor. Returns a power
+        CartesianField; its magnitudes are those of the solution (``|y| = 1`` on hard
+        constraints).
         """
-        n = self.bundle.n_spaces
-        y = np.zeros(n, dtype=np.complex128)
-        for ids, vec in self._free_optimal.values():
+        y = np.zeros(self._n_unknowns, dtype=np.complex128)
+        for ids, vec in self._free_optimal:
             y[ids] = vec
         if self.spaces.size:
-            target = self._targets(vectors)
+            target = self._targets(vectors) * self._phase
             if self.hard:
-                y[self.spaces] = target
+                y[self._unknown_of_constraint] = target
                 if self._lu is not None:
                     y[self._free] = self._lu.solve(-(self._coupling @ target))
             else:
                 rhs = np.zeros(self._solve_ids.size, dtype=np.complex128)
-                rhs[self._position[self.spaces]] = self.weights * target
+                rhs[self._position] = self.weights * target
                 y[self._solve_ids] = self._lu.solve(rhs)
+        if self.groups is not None:
+            y = self.groups.expansion(self.N) @ y
         return CartesianField(self.bundle, self.N, "power", y)
 
     def _targets(self, vectors):
@@ -147,16 +172,16 @@ class PowerFieldSolver:
             raise FieldError("Constraint directions are needed for the constrained spaces.")
         vectors = np.asarray(vectors)
         if vectors.ndim == 2:
-            vectors = self.bundle.to_intrinsic(self.spaces, vectors)
+            vectors = self.bundle.to_intrinsic(self._given_spaces, vectors)
         vectors = vectors.astype(np.complex128).ravel()
-        if vectors.shape != self.spaces.shape:
-            raise FieldError(f"Expected {self.spaces.size} constraint directions, got {vectors.size}.")
+        if vectors.shape != self._given_spaces.shape:
+            raise FieldError(f"Expected {self._given_spaces.size} constraint directions, got {vectors.size}.")
         if np.any(np.abs(vectors) == 0) or not np.all(np.isfinite(vectors)):
             raise FieldError("Constraint directions must be finite, non-zero vectors.")
-        return (vectors / np.abs(vectors)) ** self.N
+        return ((vectors / np.abs(vectors)) ** self.N)[self._kept]
 
 
-def power_field(bundle, N, spaces=(), vectors=None, hard=True, weights=None, smoothness=1.0):
+def power_field(bundle, N, spaces=(), vectors=None, hard=True, weights=None, smoothness=1.0, groups=None):
     """Smoothest N-RoSy as a power field.
 
     Parameters are those of :class:`PowerFieldSolver` plus the constraint ``vectors``
@@ -172,4 +197,4 @@ def power_field(bundle, N, spaces=(), vectors=None, hard=True, weights=None, smo
     -------
     CartesianField of kind "power".
     """
-    return PowerFieldSolver(bundle, N, spaces, hard, weights, smoothness).solve(vectors)
+    return PowerFieldSolver(bundle, N, spaces, hard, weights, smoothness, groups).solve(vectors)

@@ -8,6 +8,8 @@ A designed field is stored on the mesh itself so that it survives saving the .bl
 and later operators reuse it: N face-domain FLOAT_VECTOR attributes
 ``directional_field_0 .. N-1`` (extrinsic vectors, in object space, of the polygon's
 first triangle), and the ID property ``mesh["directional_field"] = {"N": ..., "method": ...}``.
+Fields are designed with the triangles of a polygon tied by parallel transport, so one
+vector set per polygon stores them exactly.
 """
 
 import numpy as np
@@ -111,8 +113,11 @@ def has_field(mesh):
     )
 
 
-def load_field(mesh, triangle_polygon):
-    """The stored field as (nT, N, 3) float64 extrinsic vectors per triangle, and N."""
+def load_field(mesh):
+    """The stored field: (n_polygons, N, 3) float64 extrinsic vectors per polygon, and N.
+
+    The vectors are those of each polygon's first triangle; the other triangles of the
+    polygon carry them by parallel transport (``core.polygon_groups``)."""
     if not has_field(mesh):
         raise BlenderMeshError("The mesh has no directional field yet: design one first (Directional > Field).")
     N = int(mesh[FIELD_PROPERTY]["N"])
@@ -122,4 +127,4 @@ def load_field(mesh, triangle_polygon):
     for k in range(N):
         mesh.attributes[FIELD_PREFIX + str(k)].data.foreach_get("vector", buf)
         per_polygon[:, k] = buf.reshape(-1, 3)
-    return per_polygon[triangle_polygon], N
+    return per_polygon, N

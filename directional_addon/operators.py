@@ -51,13 +51,16 @@ class _MeshOperator:
             wm.progress_end()
 
     def source_field(self, context, core):
-        """TriMesh, face bundle and stored field (CartesianField) of the active object."""
+        """TriMesh, face bundle, stored field (CartesianField) and triangle -> polygon map
+        of the active object."""
         ob = context.active_object
         V, F, poly = mesh_data.read_mesh(ob)
         mesh = core.TriMesh(V, F)
         bundle = core.FaceTangentBundle(mesh)
-        vectors, _ = mesh_data.load_field(ob.data, poly)
-        return mesh, bundle, core.CartesianField.from_extrinsic(bundle, vectors), poly
+        groups = core.polygon_groups(bundle, poly)
+        per_polygon, _ = mesh_data.load_field(ob.data)
+        raw = groups.expand(bundle.to_intrinsic(groups.reference, per_polygon))
+        return mesh, bundle, core.CartesianField.from_raw(bundle, raw), poly
 
 
 def _mean_edge_length(mesh):
@@ -119,14 +122,15 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
                         "No edges are selected: select the edges to align to, or turn off 'Selected Edges'.")
                 chosen |= mesh_data.blender_edges_to_core(ob.data, mesh, marked)
         bundle = core.FaceTangentBundle(mesh)
+        groups = core.polygon_groups(bundle, poly)
         if chosen.any():
             faces, directions = core.edge_constraints(mesh, chosen)
             weights = np.full(len(faces), self.alignment_weight)
-            field = core.power_field(bundle, self.N, faces, directions,
-                                     hard=self.constraint == 'HARD', weights=weights)
+            field = core.power_field(bundle, self.N, faces, directions, hard=self.constraint == 'HARD',
+                                     weights=weights, groups=groups)
         else:
             faces = ()
-            field = core.power_field(bundle, self.N)
+            field = core.power_field(bundle, self.N, groups=groups)
         context.window_manager.progress_update(70)
         raw = field.raw / np.maximum(np.abs(field.raw), 1e-300)
         mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), raw), poly, "power")

@@ -45,8 +45,9 @@ def new_mesh(name, V, F=None):
     """A mesh from (n, 3) positions and optional (m, k) polygons (all of one size)."""
     mesh = bpy.data.meshes.new(name)
     V = np.ascontiguousarray(V, dtype=np.float32)
-    mesh.vertices.add(len(V))
-    mesh.attributes["position"].data.foreach_set("vector", V.ravel())
+    if len(V):
+        mesh.vertices.add(len(V))
+        mesh.attributes["position"].data.foreach_set("vector", V.ravel())
     if F is not None and len(F):
         F = np.ascontiguousarray(F, dtype=np.int32)
         n, k = F.shape
@@ -60,6 +61,7 @@ def new_mesh(name, V, F=None):
 
 
 def set_point_attribute(mesh, name, kind, values):
+    """A POINT attribute from an array with one value (or vector) per vertex."""
     attr = mesh.attributes.get(name)
     if attr is not None:
         mesh.attributes.remove(attr)
