@@ -1,5 +1,7 @@
 # One task runner. Every target sets up what it needs (virtual environments under .venv/).
-#   make demo       the main job (a core demo on a shared mesh until the Blender pipeline lands)
+#   make demo       the main job: build and install the extension into a throwaway Blender
+#                   user folder, run the pipeline headless on Suzanne, save a .blend, render
+#   make demo-core  the same steps with the core alone, on a shared mesh, writing files
 #   make test       every test: the core on Python 3.11 (numpy 1.26, as in Blender 4.5) and 3.13
 #                   (numpy 2), then the extension inside Blender 4.5 LTS and Blender 5.3
 #   make extension  the extension zips, one per platform, into dist/
@@ -19,7 +21,7 @@ BLENDER53 := .venv/blender53
 BL_SCRIPTS := $(BLENDER45)/lib/python3.11/site-packages/bpy/4.5/scripts
 SOURCES := manifest.toml tools/build_extension.py $(shell find core directional_addon -name '*.py')
 
-.PHONY: demo test test-core311 test-core313 test-blender45 test-blender53 extension bench clean
+.PHONY: demo demo-core test test-core311 test-core313 test-blender45 test-blender53 extension bench clean
 
 $(VENV311)/ready: requirements/core-py311.txt requirements/test.txt
 	rm -rf $(VENV311)
@@ -55,7 +57,11 @@ dist/.built: $(SOURCES) $(VENV311)/ready $(BLENDER45)/ready
 
 extension: dist/.built
 
-demo: $(VENV311)/ready
+demo: dist/.built $(BLENDER45)/ready
+	$(BLENDER45)/bin/python scripts/headless_pipeline.py -- \
+		--install "$$(ls dist/*linux_x64.zip | tail -n 1)" --output out/pipeline
+
+demo-core: $(VENV311)/ready
 	$(VENV311)/bin/python scripts/demo_core.py
 
 test: test-core311 test-core313 test-blender45 test-blender53

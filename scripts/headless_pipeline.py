@@ -1,0 +1,184 @@
+"""Run the Directional pipeline headless, on a chosen object or on Blender's Suzanne.
+
+Inside Blender (the extension installed and enabled):
+
+    blender -b scene.blend --python scripts/headless_pipeline.py -- --object Suzanne --output out/
+
+With Blender as a Python module (``pip install bpy``), the script installs the built
+extension zip into a throwaway Blender user folder first:
+
+    python scripts/headless_pipeline.py -- --install dist/directional_fields-0.1.0-linux_x64.zip
+
+Steps: design a field (aligned to sharp edges and boundaries), mark its
+singularities, draw glyphs, trace streamlines, colour by curl, save a .blend, render
+preview images (Cycles, CPU) and print a summary with the time of every stage.
+Options: --subdivisions for Suzanne, --N, --samples, --resolution, --no-render.
+"""
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+
+def parse_args():
+    argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
+    parser = argparse.ArgumentParser(description="Directional Fields pipeline, headless")
+    parser.add_argument("--install", help="extension zip to install first (for the bpy module)")
+    parser.add_argument("--blend", help=".blend file to open (default: the current file)")
+    parser.add_argument("--object", help="mesh object to process (default: add Suzanne)")
+    parser.add_argument("--subdivisions", type=int, default=2, help="subdivision levels of Suzanne")
+    parser.add_argument("--N", type=int, default=4, help="directions per face")
+    parser.add_argument("--output", default="out/pipeline", help="folder for the .blend and images")
+    parser.add_argument("--samples", type=int, default=16, help="Cycles samples of the previews")
+    parser.add_argument("--resolution", type=int, nargs=2, default=(800, 600))
+    parser.add_argument("--no-render", action="store_true", help="skip the preview images")
+    return parser.parse_args(argv)
+
+
+args = parse_args()
+if args.install:
+    os.environ.setdefault("BLENDER_USER_RESOURCES", tempfile.mkdtemp(prefix="directional-user-"))
+
+import bpy  # noqa: E402
+
+MODULE = "bl_ext.user_default.directional_fields"
+
+
+def operator(name, ob, **kwargs):
+    with bpy.context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
+                                   selected_editable_objects=[ob]):
+        return getattr(bpy.ops.directional, name)(**kwargs)
+
+
+def suzanne(levels):
+    bpy.ops.mesh.primitive_monkey_add()
+    ob = bpy.context.active_object
+    if levels:
+        mod = ob.modifiers.new("Subdivision", 'SUBSURF')
+        mod.levels = levels
+        with bpy.context.temp_override(active_object=ob, object=ob):
+            bpy.ops.object.modifier_apply(modifier=mod.name)
+    with bpy.context.temp_override(active_object=ob, object=ob, selected_editable_objects=[ob]):
+        bpy.ops.object.shade_smooth()
+    return ob
+
+
+def attribute_material(name, attribute, strength=1.0):
+    """A material showing a colour attribute (glyphs, markers, scalar views)."""
+    mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.clear()
+    attr = nodes.new("ShaderNodeAttribute")
+    attr.attribute_name = attribute
+    shader = nodes.new("ShaderNodeBsdfPrincipled")
+    out = nodes.new("ShaderNodeOutputMaterial")
+    links.new(attr.outputs["Color"], shader.inputs["Base Color"])
+    links.new(shader.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def frame_camera(ob, resolution):
+    import mathutils
+
+    scene = bpy.context.scene
+    cam_data = bpy.data.cameras.new("Preview Camera")
+    cam = bpy.data.objects.new("Preview Camera", cam_data)
+    scene.collection.objects.link(cam)
+    corners = [ob.matrix_world @ mathutils.Vector(c) for c in ob.bound_box]
+    center = sum(corners, mathutils.Vector()) / 8
+    radius = max((c - center).length for c in corners)
+    direction = mathutils.Vector((0.0, -1.0, 0.35)).normalized()
+    cam.location = center + direction * radius * 3.2
+    cam.rotation_euler = (center - cam.location).to_track_quat('-Z', 'Y').to_euler()
+    scene.camera = cam
+    sun = bpy.data.objects.new("Preview Light", bpy.data.lights.new("Preview Light", 'SUN'))
+    sun.rotation_euler = (0.7, 0.2, 0.5)
+    scene.collection.objects.link(sun)
+    world = scene.world or bpy.data.worlds.new("World")
+    scene.world = world
+    world.color = (0.6, 0.6, 0.65)
+    scene.render.resolution_x, scene.render.resolution_y = resolution
+
+
+def render(path, samples):
+    scene = bpy.context.scene
+    scene.render.engine = 'CYCLES'
+    scene.cycles.device = 'CPU'
+    scene.cycles.samples = samples
+    scene.render.image_settings.file_format = 'PNG'
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+
+
+def main():
+    stages = []
+    clock = [time.perf_counter()]
+
+    def stage(name):
+        now = time.perf_counter()
+        stages.append((name, now - clock[0]))
+        clock[0] = now
+
+    if args.install:
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        bpy.ops.extensions.package_install_files(filepath=os.path.abspath(args.install), repo="user_default",
+                                                 enable_on_install=True)
+        stage("install the extension")
+    if args.blend:
+        bpy.ops.wm.open_mainfile(filepath=args.blend)
+    if MODULE not in sys.modules and not hasattr(bpy.ops.directional, "design_field"):
+        sys.exit("The Directional Fields extension is not enabled (use --install ZIP with the bpy module).")
+    ob = bpy.data.objects[args.object] if args.object else suzanne(args.subdivisions)
+    if ob.type != 'MESH':
+        sys.exit(f"{ob.name} is not a mesh.")
+    stage("prepare the mesh")
+
+    operator("design_field", ob, N=args.N, align_by_angle=True)
+    stage("design the field")
+    operator("show_singularities", ob, as_point_cloud=True)
+    stage("singularities")
+    operator("show_glyphs", ob, sparsity=max(1.0, len(ob.data.polygons) / 1500))
+    stage("glyphs")
+    operator("trace_streamlines", ob, seeds=300)
+    stage("streamlines")
+    operator("show_scalar", ob, quantity='CURL')
+    stage("curl colours")
+
+    os.makedirs(args.output, exist_ok=True)
+    blend = os.path.abspath(os.path.join(args.output, "directional_pipeline.blend"))
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    stage("save the .blend")
+
+    images = []
+    if not args.no_render:
+        results = {o.get("directional_kind"): o for o in bpy.data.objects if o.get("directional_source") == ob.name}
+        results["glyphs"].data.materials.append(attribute_material("Directional Glyphs", "Color"))
+        if results.get("singularities") is not None:
+            results["singularities"].data.materials.append(attribute_material("Directional Markers", "Color"))
+        ob.data.materials.clear()
+        ob.data.materials.append(attribute_material("Directional Surface", "directional_curl"))
+        frame_camera(ob, args.resolution)
+        path = os.path.abspath(os.path.join(args.output, "preview_field.png"))
+        render(path, args.samples)
+        images.append(path)
+        stage("render the preview")
+
+    me = ob.data
+    markers = [o for o in bpy.data.objects if o.get("directional_source") == ob.name
+               and o.get("directional_kind") == "singularities"]
+    n_sing = len(markers[0].data.attributes["index"].data) if markers else 0
+    print(f"\nDirectional pipeline on {ob.name}: {len(me.vertices)} vertices, {len(me.polygons)} polygons")
+    print(f"  field: N = {me['directional_field']['N']}, {n_sing} singularities")
+    for name, seconds in stages:
+        print(f"  {name:<28}{seconds:8.2f} s")
+    print(f"  saved {blend}")
+    for path in images:
+        print(f"  rendered {path}")
+    if MODULE in sys.modules:
+        bpy.ops.preferences.addon_disable(module=MODULE)
+
+
+main()
