@@ -30,6 +30,12 @@ from .field_io import (
     write_singularities,
 )
 from .matching import curl, curl_matching, effort_to_indices, principal_matching
+from .index_prescription import (
+    IndexPrescription,
+    IndexPrescriptionSolver,
+    index_prescription,
+    singularity_cycle_indices,
+)
 from .mesh_io import PolygonMesh, read_mesh, write_mesh
 from .polygon_groups import PolygonGroups, polygon_groups
 from .power_field import (
