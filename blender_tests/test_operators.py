@@ -7,7 +7,7 @@ import pytest
 
 from conftest import DATA, MODULE, USER_DIR, arrays, geometry_snapshot, mesh_object, run
 
-OPERATORS = ["design_field", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar",
+OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar",
              "import_field", "export_field"]
 
 
@@ -192,3 +192,37 @@ def test_operators_refuse_what_they_cannot_work_on():
     cube = bpy.context.active_object
     with pytest.raises(RuntimeError, match="poll"):  # no field designed yet
         run(bpy.ops.directional.show_glyphs, cube)
+
+
+def test_prescribed_singularities_are_what_the_field_gets(core):
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    ob = bpy.context.active_object
+    V, T, P = arrays(ob)
+    # four vertices at the ends of the x and y axes, index +2/4 each: 8/4 = N chi
+    picks = [int(np.argmax(V[:, 0])), int(np.argmin(V[:, 0])), int(np.argmax(V[:, 1])), int(np.argmin(V[:, 1]))]
+    select = np.zeros(len(V), bool)
+    select[picks] = True
+    ob.data.vertices.foreach_set("select", select)
+    assert run(bpy.ops.directional.prescribe_singularity, ob, action='SET', index=2) == {'FINISHED'}
+    assert run(bpy.ops.directional.design_field, ob, method='INDEX_PRESCRIPTION', N=4) == {'FINISHED'}
+    assert run(bpy.ops.directional.show_singularities, ob) == {'FINISHED'}
+    got = np.empty(len(V), np.int32)
+    ob.data.attributes["directional_singularity"].data.foreach_get("value", got)
+    assert sorted(np.flatnonzero(got)) == sorted(picks) and set(got[picks]) == {2}
+    # moving one singularity, then removing one breaks Poincare-Hopf: a clear error
+    select[:] = False
+    select[[picks[0], picks[0] + 3]] = True
+    ob.data.vertices.foreach_set("select", select)
+    assert run(bpy.ops.directional.prescribe_singularity, ob, action='MOVE') == {'FINISHED'}
+    prescribed = np.empty(len(V), np.int32)
+    ob.data.attributes["directional_prescribed"].data.foreach_get("value", prescribed)
+    assert prescribed[picks[0]] == 0 and prescribed[picks[0] + 3] == 2
+    select[:] = False
+    select[picks[1]] = True
+    ob.data.vertices.foreach_set("select", select)
+    assert run(bpy.ops.directional.prescribe_singularity, ob, action='REMOVE') == {'FINISHED'}
+    with pytest.raises(RuntimeError, match="Poincare-Hopf"):
+        run(bpy.ops.directional.design_field, ob, method='INDEX_PRESCRIPTION', N=4)
+    ob.data.vertices.foreach_set("select", np.zeros(len(V), bool))
+    with pytest.raises(RuntimeError, match="No vertices are selected"):
+        run(bpy.ops.directional.prescribe_singularity, ob, action='SET', index=1)

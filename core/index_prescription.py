@@ -52,9 +52,12 @@ class IndexPrescriptionSolver:
     ----------
     bundle : TangentBundle
     N : int
+    groups : PolygonGroups, optional
+        Adjacencies inside a polygon keep zero rotation (the polygon's triangles move
+        rigidly), so the field can be stored once per polygon.
     """
 
-    def __init__(self, bundle, N):
+    def __init__(self, bundle, N, groups=None):
         if int(N) < 1:
             raise FieldError(f"N must be at least 1, got {N}.")
         self.bundle, self.N = bundle, int(N)
@@ -64,6 +67,8 @@ class IndexPrescriptionSolver:
         w = np.maximum(w, 1e-3 * np.abs(w).mean())
         self._H = H
         self._w_inv = 1.0 / w
+        if groups is not None:
+            self._w_inv[groups.internal] = 0.0  # infinitely stiff: no rotation inside a polygon
         self._row_component = self._cycle_components()
         self._dependent = self._dependent_rows()
         self._cache = {}
@@ -196,7 +201,8 @@ def singularity_cycle_indices(bundle, N, elements, index_numerators):
     return k
 
 
-def index_prescription(bundle, N, elements, index_numerators, boundary_indices=None, generator_indices=None):
+def index_prescription(bundle, N, elements, index_numerators, boundary_indices=None, generator_indices=None,
+                       groups=None):
     """Field with exactly the given singularities (trivial connection).
 
     Parameters
@@ -209,6 +215,8 @@ def index_prescription(bundle, N, elements, index_numerators, boundary_indices=N
         Indices of the boundary loops; chosen automatically where not given.
     generator_indices : (n_generator_cycles,) int, optional
         Indices around the homology generators; chosen automatically where not given.
+    groups : PolygonGroups, optional
+        Keep the triangles of each polygon rigid (see :class:`IndexPrescriptionSolver`).
 
     Returns
     -------
@@ -225,4 +233,4 @@ def index_prescription(bundle, N, elements, index_numerators, boundary_indices=N
             if given.shape != rows.shape:
                 raise FieldError(f"Expected {rows.size} indices, got {given.size}.")
             k[rows] = given
-    return IndexPrescriptionSolver(bundle, N).solve(k, free)
+    return IndexPrescriptionSolver(bundle, N, groups).solve(k, free)

@@ -12,10 +12,14 @@ Fields are designed with the triangles of a polygon tied by parallel transport, 
 vector set per polygon stores them exactly.
 """
 
+from contextlib import contextmanager
+
+import bpy
 import numpy as np
 
 FIELD_PREFIX = "directional_field_"
 FIELD_PROPERTY = "directional_field"
+PRESCRIBED = "directional_prescribed"  # INT vertex attribute: prescribed index numerators
 
 
 class BlenderMeshError(Exception):
@@ -58,6 +62,38 @@ def read_mesh(obj, depsgraph=None, evaluated=False):
             owner.to_mesh_clear()
     return (positions.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3).astype(np.int64),
             poly.astype(np.int64))
+
+
+@contextmanager
+def object_mode(ob):
+    """Leave edit mode while data is written (edit mode would discard it on exit)."""
+    editing = ob is not None and ob.mode == 'EDIT'
+    if editing:
+        ob.update_from_editmode()
+        with bpy.context.temp_override(active_object=ob, object=ob):
+            bpy.ops.object.mode_set(mode='OBJECT')
+    try:
+        yield
+    finally:
+        if editing:
+            with bpy.context.temp_override(active_object=ob, object=ob):
+                bpy.ops.object.mode_set(mode='EDIT')
+
+
+def vertex_selection(mesh):
+    """(nV,) bool selected vertices."""
+    out = np.zeros(len(mesh.vertices), dtype=bool)
+    mesh.vertices.foreach_get("select", out)
+    return out
+
+
+def prescribed_indices(mesh):
+    """(nV,) int32 prescribed index numerators (zeros without the attribute)."""
+    out = np.zeros(len(mesh.vertices), dtype=np.int32)
+    attr = mesh.attributes.get(PRESCRIBED)
+    if attr is not None and attr.domain == 'POINT' and attr.data_type == 'INT':
+        attr.data.foreach_get("value", out)
+    return out
 
 
 def edge_flags(mesh, name):

@@ -43,7 +43,8 @@ class _MeshOperator:
         wm = context.window_manager
         wm.progress_begin(0, 100)
         try:
-            return self.run(context, core)
+            with mesh_data.object_mode(context.active_object):
+                return self.run(context, core)
         except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
             self.report({'ERROR'}, str(error))
             return {'CANCELLED'}
@@ -78,7 +79,10 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
         name="Method",
         description="How the field is computed",
         items=[('POWER', "Power Field",
-                "Smoothest N-RoSy (Knoeppel et al. 2013); globally optimal when nothing constrains it")],
+                "Smoothest N-RoSy (Knoeppel et al. 2013); globally optimal when nothing constrains it"),
+               ('INDEX_PRESCRIPTION', "Prescribed Singularities",
+                "Smoothest N-RoSy with exactly the singularities prescribed on vertices "
+                "(trivial connections, Crane et al. 2010); see Prescribe Singularity")],
         default='POWER',
     )
     N: IntProperty(name="N", description="Number of directions per face (4: a cross field)",
@@ -123,6 +127,15 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
                 chosen |= mesh_data.blender_edges_to_core(ob.data, mesh, marked)
         bundle = core.FaceTangentBundle(mesh)
         groups = core.polygon_groups(bundle, poly)
+        if self.method == 'INDEX_PRESCRIPTION':
+            prescribed = mesh_data.prescribed_indices(ob.data)
+            vertices = np.flatnonzero(prescribed)
+            result = core.index_prescription(bundle, self.N, vertices, prescribed[vertices], groups=groups)
+            mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), result.field.raw),
+                                  poly, "index prescription")
+            self.report({'INFO'}, f"Designed a {self.N}-field with {len(vertices)} prescribed singularities "
+                                  f"(constraint error {result.error:.1e}).")
+            return {'FINISHED'}
         if chosen.any():
             faces, directions = core.edge_constraints(mesh, chosen)
             weights = np.full(len(faces), self.alignment_weight)
@@ -137,6 +150,56 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
         matched = core.principal_matching(field)
         aligned = f"aligned on {len(faces)} faces" if len(faces) else "unconstrained (globally optimal)"
         self.report({'INFO'}, f"Designed a {self.N}-field, {aligned}; {len(matched.sing_indices)} singularities.")
+        return {'FINISHED'}
+
+
+class DIRECTIONAL_OT_prescribe_singularity(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.prescribe_singularity"
+    bl_label = "Prescribe Singularity"
+    bl_description = ("Prescribe, move or remove singularities on the selected vertices "
+                      "(used by Design Field with Prescribed Singularities)")
+    bl_options = {'REGISTER', 'UNDO'}
+
+    action: EnumProperty(
+        name="Action", description="What to do with the selected vertices",
+        items=[('SET', "Set", "Give the selected vertices this index"),
+               ('MOVE', "Move", "Move the index of the one selected singular vertex to the other selected vertex"),
+               ('REMOVE', "Remove", "Remove the singularities of the selected vertices"),
+               ('CLEAR', "Clear All", "Remove every prescribed singularity")],
+        default='SET')
+    index: IntProperty(name="Index", description="Index numerator k: the index is k/N (+1: a valence-3 corner "
+                                                "of a quad mesh for N = 4, -1: valence 5)",
+                       default=1, min=-12, max=12)
+    N: IntProperty(name="N", description="Number of directions, for the Poincare-Hopf report", default=4, min=1, max=12)
+
+    def run(self, context, core):
+        me = context.active_object.data
+        current = mesh_data.prescribed_indices(me)
+        selected = mesh_data.vertex_selection(me)
+        if self.action != 'CLEAR' and not selected.any():
+            raise mesh_data.BlenderMeshError("No vertices are selected: select where the singularities go.")
+        if self.action == 'SET':
+            if self.index == 0:
+                raise mesh_data.BlenderMeshError("An index of 0 is no singularity: use Remove.")
+            current[selected] = self.index
+        elif self.action == 'REMOVE':
+            current[selected] = 0
+        elif self.action == 'MOVE':
+            chosen = np.flatnonzero(selected)
+            singular = chosen[current[chosen] != 0]
+            if len(chosen) != 2 or len(singular) != 1:
+                raise mesh_data.BlenderMeshError("Select exactly two vertices: one singularity and where it goes.")
+            target = chosen[chosen != singular[0]][0]
+            current[target], current[singular[0]] = current[singular[0]], 0
+        else:
+            current[:] = 0
+        results.set_point_attribute(me, mesh_data.PRESCRIBED, 'INT', current)
+        V, F, _ = mesh_data.read_mesh(context.active_object)
+        chi = core.TriMesh(V, F).euler_characteristic
+        total = int(current.sum())
+        balance = "balanced" if total == self.N * chi else f"Poincare-Hopf needs {self.N * chi}/{self.N} on a closed mesh"
+        self.report({'INFO'}, f"{np.count_nonzero(current)} prescribed singularities, summing to {total}/{self.N} "
+                              f"({balance}).")
         return {'FINISHED'}
 
 
@@ -423,6 +486,7 @@ def menu_export(self, context):
 
 classes = (
     DIRECTIONAL_OT_design_field,
+    DIRECTIONAL_OT_prescribe_singularity,
     DIRECTIONAL_OT_show_singularities,
     DIRECTIONAL_OT_show_glyphs,
     DIRECTIONAL_OT_trace_streamlines,

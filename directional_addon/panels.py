@@ -47,7 +47,17 @@ class VIEW3D_PT_directional_singularities(_DirectionalPanel, bpy.types.Panel):
     bl_label = "Singularities"
 
     def draw(self, context):
-        self.layout.operator("directional.show_singularities", icon='PARTICLE_POINT')
+        settings = context.scene.directional
+        layout = self.layout
+        layout.operator("directional.show_singularities", icon='PARTICLE_POINT')
+        col = layout.column(align=True)
+        col.prop(settings, "prescribed_index")
+        row = col.row(align=True)
+        for action, text in (('SET', "Set"), ('MOVE', "Move"), ('REMOVE', "Remove"), ('CLEAR', "Clear")):
+            op = row.operator("directional.prescribe_singularity", text=text)
+            op.action, op.index, op.N = action, settings.prescribed_index, settings.N
+        op = layout.operator("directional.design_field", text="Design with Prescribed Singularities")
+        op.method, op.N = 'INDEX_PRESCRIPTION', settings.N
 
 
 class VIEW3D_PT_directional_visualize(_DirectionalPanel, bpy.types.Panel):

@@ -25,6 +25,8 @@ class DirectionalSettings(bpy.types.PropertyGroup):
         default='HARD')
     alignment_weight: FloatProperty(name="Alignment Weight", description="Weight of soft alignment against smoothness",
                                     default=1.0, min=1e-4, max=1e4, soft_max=100.0)
+    prescribed_index: IntProperty(name="Index", description="Index numerator of prescribed singularities (k/N)",
+                                  default=1, min=-12, max=12)
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
     streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",

@@ -70,3 +70,14 @@ def test_bad_groups(grouped):
     far_apart = np.unique(far_apart, return_inverse=True)[1]
     with pytest.raises(core.FieldError, match="not connected"):
         core.polygon_groups(tb, far_apart)
+
+
+def test_index_prescription_keeps_polygons_rigid(grouped):
+    tb, groups = grouped
+    result = core.index_prescription(tb, 4, [10, 200], [1, -1], groups=groups)
+    assert result.error < 1e-9
+    np.testing.assert_allclose(result.rotation_angles[groups.internal], 0, atol=1e-12)
+    back = groups.expand(groups.restrict(result.field.raw))
+    np.testing.assert_allclose(core.raw_to_polyvector(back), core.raw_to_polyvector(result.field.raw), atol=1e-9)
+    matched = core.principal_matching(result.field)
+    assert list(matched.sing_local_cycles) == [10, 200] and list(matched.sing_indices) == [1, -1]
