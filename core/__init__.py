@@ -53,6 +53,7 @@ from .representations import (
     rotation_to_raw,
 )
 from .sampling import poisson_disk_select, sample_poisson_disk, sample_uniform
+from .seamless import SeamlessIntegration, seamless_integration, sign_symmetry, triangular_symmetry
 from .streamlines import Streamlines, trace_streamlines
 from .tangent_bundle import FaceTangentBundle, TangentBundle
 from .trimesh import TriMesh

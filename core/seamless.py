@@ -1,0 +1,243 @@
+"""Seamless integration of a combed N-directional field (Directional's tutorial chapter 5;
+Bommes et al. 2009, Kaelberer et al. 2007, Vaxman's seamless-integration report).
+
+The combed N vectors of every face are candidate gradients of N scalar functions
+``F = U f`` on the mesh cut to a disc (U the linear reduction, (N, n): sign symmetry
+by default for even N, so n = N / 2 independent functions). Across every cut edge e,
+between faces f and g with combed matching m, the functions continue with a
+permutation and a translation: ``Q_m f(p_g) = f(p_f) + tau_e`` at both end points p,
+where ``Q_m = U^+ P_m U`` and ``(P_m F)_k = F_(k+m)``. Minimised is
+``sum_faces area * sum_k |grad F_k - scale * u_k|^2``. Integer ``tau`` (fully seamless)
+makes the integer isolines of the functions connect across the cut.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .combing import combing, cut_mesh_with_singularities
+from .errors import FieldError, UnsupportedError
+from .matching import principal_matching
+from .tangent_bundle import FaceTangentBundle
+from .trimesh import TriMesh
+
+
+def sign_symmetry(N):
+    """(N, N/2) reduction F_(k + N/2) = -F_k, for even N."""
+    if N % 2:
+        raise FieldError(f"Sign symmetry needs an even N, got {N}.")
+    h = N // 2
+    return np.vstack([np.eye(h), -np.eye(h)])
+
+
+def triangular_symmetry(N=6):
+    """(6, 2) reduction for N = 6: F = (f0, f1, f1 - f0, -f0, -f1, f0 - f1), so that the
+    three line families of a hexagonal pattern meet at common points."""
+    if N != 6:
+        raise FieldError("Triangular symmetry is defined for N = 6.")
+    return np.array([[1, 0], [0, 1], [-1, 1], [-1, 0], [0, -1], [1, -1]], dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class SeamlessIntegration:
+    """An integrated N-function on the cut mesh.
+
+    Attributes
+    ----------
+    cut : CutMesh                      the mesh cut to discs; functions live on its vertices.
+    reduction : (N, n) float64         F = reduction @ f.
+    functions : (nVc, n) float64       the independent functions f per cut vertex.
+    cut_edges : (k,) int64             original inner edges along the cut.
+    translations : (k, n) float64      tau_e of every cut edge.
+    integral : bool                    whether the translations were rounded to integers.
+    energy : float                     fitting energy.
+    solves : int                       factorizations used (1 without rounding).
+    """
+
+    cut: object
+    reduction: np.ndarray
+    functions: np.ndarray
+    cut_edges: np.ndarray
+    translations: np.ndarray
+    integral: bool
+    energy: float
+    solves: int
+
+    @property
+    def N_functions(self):
+        """(nVc, N) float64 all N functions per cut vertex."""
+        return self.functions @ self.reduction.T
+
+    def corner_values(self):
+        """(nF, 3, n) float64 function values at every face corner."""
+        return self.functions[self.cut.F]
+
+
+def _cyclic_shift(N, m):
+    P = np.zeros((N, N))
+    P[np.arange(N), (np.arange(N) + m) % N] = 1.0
+    return P
+
+
+def _kkt_solve(A, C, b, d, reg):
+    """min x^T A x / 2 - b^T x subject to C x = d, through the quasi-definite system
+    [[A, C^T], [C, -reg I]] with iterative refinement: exact for consistent, even
+    redundant, constraints."""
+    n, m = A.shape[0], C.shape[0]
+    K = sp.bmat([[A, C.T], [C, -reg * sp.identity(m)]], format="csc")
+    lu = spla.splu(K, permc_spec="COLAMD")
+    rhs = np.r_[b, d]
+    true = sp.bmat([[A, C.T], [C, None]], format="csr")
+    z = lu.solve(rhs)
+    for _ in range(20):
+        r = rhs - true @ z
+        if np.abs(r).max() <= 1e-13 * max(1.0, np.abs(rhs).max()):
+            break
+        z = z + lu.solve(r)
+    return z[:n]
+
+
+def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
+                         rounding="batch"):
+    """Integrate a face-based N-field into seamless functions on its cut mesh.
+
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+        N-directional (raw or convertible); matched and combed here.
+    scale : float
+        Gradient length: integer isolines are about ``1 / scale`` apart.
+    integral : bool
+        Round the translations to integers (fully seamless); otherwise permutationally
+        seamless (real translations).
+    round_singularities : bool
+        Also round the function values at singular vertices (pure-quad results for N = 4).
+    reduction : (N, n) array, optional
+        Linear reduction F = U f; default sign symmetry for even N, none for odd N.
+    rounding : {"batch", "greedy"}
+        "greedy" fixes one variable (the one nearest an integer) per solve, as Directional
+        does; "batch" fixes the nearest quarter of the remaining ones per solve.
+
+    Returns
+    -------
+    SeamlessIntegration
+    """
+    bundle = field.bundle
+    if bundle.element_kind != "face":
+        raise UnsupportedError("Seamless integration needs a face-based field.")
+    if rounding not in ("batch", "greedy"):
+        raise ValueError(f"rounding must be 'batch' or 'greedy', not {rounding!r}")
+    N = field.N
+    mesh = bundle.mesh
+    U = np.asarray(reduction, float) if reduction is not None else (sign_symmetry(N) if N % 2 == 0 else np.eye(N))
+    if U.shape[0] != N:
+        raise FieldError(f"The reduction must have N = {N} rows, got {U.shape}.")
+    n = U.shape[1]
+    U_pinv = np.linalg.pinv(U)
+
+    matched = principal_matching(field) if field.matching is None else field
+    combed, _ = combing(matched)
+    cut = cut_mesh_with_singularities(mesh, matched.sing_local_cycles)
+    cut_mesh = TriMesh(cut.V, cut.F)
+    cut_bundle = FaceTangentBundle(cut_mesh)
+    nVc, nF = len(cut.V), mesh.n_faces
+
+    raw = combed.raw
+    length = np.abs(raw)
+    target = scale * np.divide(raw, length, out=np.zeros_like(raw), where=length > 0)
+    G = cut_bundle.gradient_matrix()
+    mass2 = np.repeat(bundle.masses, 2)
+    L = (G.T @ sp.diags(mass2) @ G).tocsr()
+    A = sp.kron(L, U.T @ U, format="csr")
+    interleaved = np.empty((2 * nF, N))
+    interleaved[0::2], interleaved[1::2] = target.real, target.imag
+    Bk = G.T @ (mass2[:, None] * interleaved)  # (nVc, N)
+    b = (Bk @ U).ravel()
+
+    # seam constraints along every inner cut edge
+    edge_to_adj = np.full(mesh.n_edges, -1, dtype=np.int64)
+    edge_to_adj[bundle.inner_edges] = np.arange(len(bundle.inner_edges))
+    cut_edges = np.flatnonzero(cut.cut_edges)
+    f_face, g_face = mesh.EF[cut_edges, 0], mesh.EF[cut_edges, 1]
+    m = combed.matching[edge_to_adj[cut_edges]] % N
+    k_cut = len(cut_edges)
+    n_f_vars = nVc * n
+    n_vars = n_f_vars + k_cut * n
+    rows, cols, vals = [], [], []
+    r = 0
+    shifts, which = np.unique(m, return_inverse=True)
+    Qs = []
+    for mm in shifts:
+        P = _cyclic_shift(N, int(mm))
+        Q = U_pinv @ P @ U
+        if np.abs(P @ U - U @ Q).max() > 1e-9:
+            raise FieldError(f"The linear reduction does not commute with a shift by {mm}; it cannot be "
+                             "integrated across this field's seams.")
+        Qs.append(Q)
+    Q_edge = np.asarray(Qs).reshape(-1, n, n)[which.ravel()] if k_cut else np.zeros((0, n, n))
+    for end in (0, 1):
+        p = mesh.EV[cut_edges, end]
+        wf = cut.F[f_face, np.argmax(mesh.F[f_face] == p[:, None], axis=1)]
+        wg = cut.F[g_face, np.argmax(mesh.F[g_face] == p[:, None], axis=1)]
+        for i in range(n):
+            # sum_j Q[i, j] f_j(wg) - f_i(wf) - tau_i = 0
+            row_ids = r + np.arange(k_cut) * n + i
+            for j in range(n):
+                q = Q_edge[:, i, j]
+                nz = q != 0
+                rows.append(row_ids[nz]); cols.append(wg[nz] * n + j); vals.append(q[nz])
+            rows.append(row_ids); cols.append(wf * n + i); vals.append(-np.ones(k_cut))
+            rows.append(row_ids); cols.append(n_f_vars + np.arange(k_cut) * n + i); vals.append(-np.ones(k_cut))
+        r += k_cut * n
+    # gauge: one cut vertex per component at zero
+    first = np.full(cut_mesh.n_components, nVc, dtype=np.int64)
+    np.minimum.at(first, cut_mesh.vertex_component[cut_mesh.is_referenced], np.flatnonzero(cut_mesh.is_referenced))
+    for w in first:
+        for i in range(n):
+            rows.append([r]); cols.append([w * n + i]); vals.append([1.0]); r += 1
+    base_C = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_vars))
+    A_full = sp.bmat([[A, None], [None, sp.csr_matrix((k_cut * n, k_cut * n))]], format="csr")
+    b_full = np.r_[b, np.zeros(k_cut * n)]
+    reg = 1e-10 * max(abs(A.diagonal()).max(), 1.0)
+
+    fixed_cols, fixed_vals = [], []
+
+    def solve():
+        if fixed_cols:
+            extra = sp.csr_matrix((np.ones(len(fixed_cols)), (np.arange(len(fixed_cols)), fixed_cols)),
+                                  shape=(len(fixed_cols), n_vars))
+            C = sp.vstack([base_C, extra], format="csr")
+            d = np.r_[np.zeros(base_C.shape[0]), fixed_vals]
+        else:
+            C, d = base_C, np.zeros(base_C.shape[0])
+        return _kkt_solve(A_full, C, b_full, d, reg)
+
+    x = solve()
+    solves = 1
+    if integral:
+        # Singular values first: (I - Q) f = tau makes them half-integral for some integer
+        # translations, so rounding them last could contradict the rounded translations.
+        stages = []
+        if round_singularities:
+            singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
+            stages.append((singular[:, None] * n + np.arange(n)).ravel())
+        stages.append(n_f_vars + np.arange(k_cut * n))
+        for candidates in stages:
+            while candidates.size:
+                distance = np.abs(x[candidates] - np.rint(x[candidates]))
+                open_ = np.flatnonzero(distance > 1e-10)
+                if open_.size == 0:
+                    break
+                order = open_[np.argsort(distance[open_], kind="stable")]
+                take = order[:1] if rounding == "greedy" else order[: max(1, open_.size // 4)]
+                fixed_cols.extend(candidates[take].tolist())
+                fixed_vals.extend(np.rint(x[candidates[take]]).tolist())
+                x = solve()
+                solves += 1
+    f = x[:n_f_vars].reshape(nVc, n)
+    tau = x[n_f_vars:].reshape(k_cut, n)
+    residual = G @ (f @ U.T) - interleaved
+    energy = float(np.sum(mass2[:, None] * residual ** 2))
+    return SeamlessIntegration(cut, U, f, cut_edges, tau, bool(integral), energy, solves)

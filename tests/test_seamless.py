@@ -1,0 +1,121 @@
+import numpy as np
+import pytest
+
+import core
+from conftest import load_field, load_mesh
+
+
+def seam_residuals(res, field):
+    """Q f(p_g) - f(p_f) - tau at both ends of every cut edge, and the matchings."""
+    mesh = field.bundle.mesh
+    N, U = field.N, res.reduction
+    combed, _ = core.combing(core.principal_matching(field))
+    edge_to_adj = np.full(mesh.n_edges, -1)
+    edge_to_adj[field.bundle.inner_edges] = np.arange(len(field.bundle.inner_edges))
+    m = combed.matching[edge_to_adj[res.cut_edges]]
+    out = []
+    if len(res.cut_edges) == 0:
+        return 0.0, m
+    for end in (0, 1):
+        p = mesh.EV[res.cut_edges, end]
+        for face, side in ((mesh.EF[res.cut_edges, 0], "f"), (mesh.EF[res.cut_edges, 1], "g")):
+            w = res.cut.F[face, np.argmax(mesh.F[face] == p[:, None], axis=1)]
+            if side == "f":
+                Ff = res.N_functions[w]
+            else:
+                Fg = res.N_functions[w]
+        # (P_m F_g)_k = F_g[k + m] must equal F_f[k] + T
+        shifted = np.take_along_axis(Fg, (np.arange(N)[None, :] + m[:, None]) % N, axis=1)
+        out.append(shifted - Ff - res.translations @ U.T)
+    return np.abs(np.stack(out)).max(), m
+
+
+@pytest.mark.parametrize("name", ["bumpy.rawfield", "torus.rawfield", "vase-4.rawfield", "vase-2.rawfield"])
+@pytest.mark.parametrize("integral", [False, True])
+def test_seam_conditions_hold_exactly(name, integral):
+    field = core.principal_matching(load_field(name))
+    scale = 15 / field.bundle.mesh.bounding_box_diagonal
+    res = core.seamless_integration(field, scale=scale, integral=integral)
+    residual, _ = seam_residuals(res, field)
+    assert residual < 1e-9
+    if integral:
+        assert np.abs(res.translations - np.rint(res.translations)).max() < 1e-9
+    # the cut mesh is a disc carrying the functions
+    assert core.TriMesh(res.cut.V, res.cut.F).euler_characteristic == 1
+
+
+def test_integer_isolines_meet_across_the_cut():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    mesh = field.bundle.mesh
+    res = core.seamless_integration(field, scale=20 / mesh.bounding_box_diagonal, integral=True)
+    _, m = seam_residuals(res, field)
+    N = field.N
+    F = res.N_functions
+    f_face, g_face = mesh.EF[res.cut_edges, 0], mesh.EF[res.cut_edges, 1]
+    a, b = mesh.EV[res.cut_edges, 0], mesh.EV[res.cut_edges, 1]
+    corner = lambda face, p: res.cut.F[face, np.argmax(mesh.F[face] == p[:, None], axis=1)]
+    checked = 0
+    for i in range(len(res.cut_edges)):
+        for k in range(N):
+            fa, fb = F[corner(f_face[i:i + 1], a[i:i + 1])[0], k], F[corner(f_face[i:i + 1], b[i:i + 1])[0], k]
+            kg = (k + m[i]) % N
+            ga, gb = F[corner(g_face[i:i + 1], a[i:i + 1])[0], kg], F[corner(g_face[i:i + 1], b[i:i + 1])[0], kg]
+            lo, hi = sorted((fa, fb))
+            levels = np.arange(np.ceil(lo), np.floor(hi) + 1)
+            if levels.size == 0 or fb == fa:
+                continue
+            t_f = (levels - fa) / (fb - fa)
+            shift = np.rint(ga - fa)
+            t_g = (levels + shift - ga) / (gb - ga)
+            np.testing.assert_allclose(t_f, t_g, atol=1e-9)
+            checked += levels.size
+    assert checked > 50
+
+
+def test_rounding_strategies():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    scale = 20 / field.bundle.mesh.bounding_box_diagonal
+    free = core.seamless_integration(field, scale=scale, integral=False)
+    greedy = core.seamless_integration(field, scale=scale, rounding="greedy")
+    batch = core.seamless_integration(field, scale=scale, rounding="batch")
+    # rounding only adds constraints; batches need fewer solves
+    assert free.energy <= min(greedy.energy, batch.energy) + 1e-9
+    assert batch.solves < greedy.solves
+    assert batch.energy < 1.1 * greedy.energy
+
+
+def test_rounding_singularities_puts_them_on_integer_points():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    res = core.seamless_integration(field, scale=15 / field.bundle.mesh.bounding_box_diagonal,
+                                    round_singularities=True)
+    singular = np.isin(res.cut.to_original, field.sing_local_cycles)
+    values = res.functions[singular]
+    assert np.abs(values - np.rint(values)).max() < 1e-9
+    assert seam_residuals(res, field)[0] < 1e-9
+
+
+@pytest.mark.parametrize("mesh_name", ["vase.off", "torus.obj"])
+@pytest.mark.parametrize("N", [2, 3, 4, 6, 7, 11])
+def test_every_N_integrates(mesh_name, N):
+    tb = core.FaceTangentBundle(load_mesh(mesh_name))
+    field = core.principal_matching(core.power_field(tb, N).to_raw())
+    res = core.seamless_integration(field, scale=10 / tb.mesh.bounding_box_diagonal)
+    assert seam_residuals(res, field)[0] < 1e-8
+    assert np.abs(res.translations - np.rint(res.translations)).max(initial=0) < 1e-9
+    assert res.functions.shape[1] == (N // 2 if N % 2 == 0 else N)
+
+
+def test_triangular_symmetry_for_hexagonal_patterns():
+    tb = core.FaceTangentBundle(load_mesh("vase.off"))
+    field = core.principal_matching(core.power_field(tb, 6).to_raw())
+    res = core.seamless_integration(field, scale=8 / tb.mesh.bounding_box_diagonal,
+                                    reduction=core.triangular_symmetry(6))
+    F = res.N_functions
+    np.testing.assert_allclose(F[:, 2], F[:, 1] - F[:, 0], atol=1e-12)
+    assert seam_residuals(res, field)[0] < 1e-9
+
+
+def test_incompatible_reduction_is_refused():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    with pytest.raises(core.FieldError, match="does not commute"):
+        core.seamless_integration(field, reduction=np.array([[1.0, 0], [0, 1], [0, 0], [0, 0]]))
