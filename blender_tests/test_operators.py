@@ -7,7 +7,7 @@ import pytest
 
 from conftest import DATA, MODULE, USER_DIR, arrays, geometry_snapshot, mesh_object, run
 
-OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar",
+OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar", "parameterize",
              "import_field", "export_field"]
 
 
@@ -226,3 +226,53 @@ def test_prescribed_singularities_are_what_the_field_gets(core):
     ob.data.vertices.foreach_set("select", np.zeros(len(V), bool))
     with pytest.raises(RuntimeError, match="No vertices are selected"):
         run(bpy.ops.directional.prescribe_singularity, ob, action='SET', index=1)
+
+
+@pytest.mark.parametrize("mesh_name", ["torus", "suzanne"])
+def test_seamless_uv_layer(mesh_name, core):
+    ob = _make(mesh_name, core)
+    before = geometry_snapshot(ob)
+    layers_before = [l.name for l in ob.data.uv_layers]
+    assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
+    assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, pack=True) == {'FINISHED'}
+    me = ob.data
+    assert [l.name for l in me.uv_layers][:len(layers_before)] == layers_before
+    uv = np.empty(2 * len(me.loops), np.float32)
+    me.uv_layers["Directional Seamless"].uv.foreach_get("vector", uv)
+    uv = uv.reshape(-1, 2).astype(float)
+    packed = np.empty(2 * len(me.loops), np.float32)
+    me.uv_layers["Directional Packed"].uv.foreach_get("vector", packed)
+    assert packed.min() >= 0 and packed.max() <= 1
+    # across every edge, the UVs of the two sides differ by a grid symmetry:
+    # a rotation by a multiple of 90 degrees plus an integer translation
+    corner_vert = np.empty(len(me.loops), np.int32)
+    me.attributes[".corner_vert"].data.foreach_get("value", corner_vert)
+    starts = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    totals = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_total", totals)
+    sides = {}
+    for p, (s, t) in enumerate(zip(starts, totals)):
+        loops = list(range(s, s + t))
+        for i in range(t):
+            a, b = loops[i], loops[(i + 1) % t]
+            key = tuple(sorted((corner_vert[a], corner_vert[b])))
+            ends = {corner_vert[a]: uv[a], corner_vert[b]: uv[b]}
+            sides.setdefault(key, []).append(ends)
+    rotations = [np.array([[1, 0], [0, 1]]), np.array([[0, -1], [1, 0]]), np.array([[-1, 0], [0, -1]]),
+                 np.array([[0, 1], [-1, 0]])]
+    jumps = 0
+    for (va, vb), pair in sides.items():
+        if len(pair) != 2:
+            continue
+        x, y = pair
+        d_x, d_y = x[vb] - x[va], y[vb] - y[va]
+        if np.allclose(x[va], y[va], atol=1e-4) and np.allclose(x[vb], y[vb], atol=1e-4):
+            continue
+        jumps += 1
+        R = min(rotations, key=lambda R: np.abs(R @ d_x - d_y).max())
+        assert np.abs(R @ d_x - d_y).max() < 1e-3  # float32 UVs
+        t = y[va] - R @ x[va]
+        assert np.abs(t - np.rint(t)).max() < 1e-3
+    assert jumps > 0
+    assert geometry_snapshot(ob) == before

@@ -6,7 +6,7 @@ A forest is given by ``parent`` (n,) int64 with -1 at roots and ``parent_edge``
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
 
 
 def distance_to_end(nxt):
@@ -56,7 +56,7 @@ def sum_to_root(parent, increment):
         jump[v] = jump[j]
 
 
-def spanning_forest(n_nodes, edges, roots=None):
+def spanning_forest(n_nodes, edges, roots=None, preferred=None):
     """Breadth-first spanning forest of an undirected graph, one tree per component.
 
     Parameters
@@ -66,6 +66,9 @@ def spanning_forest(n_nodes, edges, roots=None):
         Graph edges; their row ids are what ``parent_edge`` refers to.
     roots : (k,) int64, optional
         Preferred roots; a component without one is rooted at its smallest node.
+    preferred : (m,) bool, optional
+        Edges to take into the forest wherever they close no cycle (a minimum spanning
+        forest with these edges cheaper); the forest is then searched breadth-first.
 
     Returns
     -------
@@ -73,6 +76,15 @@ def spanning_forest(n_nodes, edges, roots=None):
     parent_edge : (n_nodes,) int64, row of ``edges`` joining a node to its parent, -1 at roots.
     """
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if preferred is not None and np.any(preferred):
+        weight = np.where(preferred, 1.0, 2.0)
+        mst = minimum_spanning_tree(
+            sp.coo_matrix((weight, (edges[:, 0], edges[:, 1])), shape=(n_nodes, n_nodes)).tocsr()
+        ).tocoo()
+        chosen = _edge_ids(edges, mst.row.astype(np.int64), mst.col.astype(np.int64), n_nodes)
+        parent, parent_edge = spanning_forest(n_nodes, edges[chosen], roots)
+        parent_edge[parent_edge >= 0] = chosen[parent_edge[parent_edge >= 0]]
+        return parent, parent_edge
     graph = sp.coo_matrix(
         (np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n_nodes, n_nodes)
     ).tocsr()

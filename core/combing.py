@@ -11,7 +11,7 @@ from .errors import FieldError, UnsupportedError
 from .matching import principal_matching
 
 
-def combing(field):
+def combing(field, preferred=None):
     """Re-index the vectors of every tangent space so that the matching vanishes on a
     spanning forest of the spaces; what remains non-zero are the seams.
 
@@ -20,6 +20,8 @@ def combing(field):
     field : CartesianField
         Raw (or convertible) field; matched with :func:`principal_matching` if it has no
         matching yet.
+    preferred : (nA,) bool, optional
+        Adjacencies to keep off the seams where possible (e.g. ``PolygonGroups.internal``).
 
     Returns
     -------
@@ -35,7 +37,7 @@ def combing(field):
     bundle = field.bundle
     N = field.N
     adjacency = bundle.adjacency
-    parent, parent_edge = spanning_forest(bundle.n_spaces, adjacency)
+    parent, parent_edge = spanning_forest(bundle.n_spaces, adjacency, preferred=preferred)
     child = np.flatnonzero(parent >= 0)
     e = parent_edge[child]
     forward = adjacency[e, 1] == child
@@ -67,7 +69,7 @@ class CutMesh:
     cut_edges: np.ndarray
 
 
-def cut_mesh_with_singularities(mesh, singular_vertices):
+def cut_mesh_with_singularities(mesh, singular_vertices, keep_edges=None):
     """Cut a mesh into topological discs, one per component, through the given vertices.
 
     The cut graph is the complement of a dual spanning forest, pruned of every dangling
@@ -78,6 +80,8 @@ def cut_mesh_with_singularities(mesh, singular_vertices):
     ----------
     mesh : TriMesh
     singular_vertices : (k,) int64
+    keep_edges : (nE,) bool, optional
+        Inner edges not to cut where possible (e.g. the diagonals inside polygons).
 
     Returns
     -------
@@ -89,7 +93,8 @@ def cut_mesh_with_singularities(mesh, singular_vertices):
         raise FieldError(f"Singular vertices must be in 0..{nV - 1}.")
     inner = mesh.inner_edges
     nF = mesh.n_faces
-    parent, parent_edge = spanning_forest(nF, mesh.EF[inner])
+    preferred = None if keep_edges is None else np.asarray(keep_edges, dtype=bool)[inner]
+    parent, parent_edge = spanning_forest(nF, mesh.EF[inner], preferred=preferred)
     crossed = np.zeros(mesh.n_edges, dtype=bool)
     crossed[inner[parent_edge[parent_edge >= 0]]] = True
     candidate = np.flatnonzero(~crossed)  # inner edges off the dual forest, plus boundary edges
@@ -156,10 +161,10 @@ def _cut_along(mesh, cut):
     return CutMesh(mesh.V[to_original], F_cut, to_original, cut)
 
 
-def cut_mesh_with_field_singularities(field):
+def cut_mesh_with_field_singularities(field, keep_edges=None):
     """:func:`cut_mesh_with_singularities` through the singularities of a face-based field."""
     if field.bundle.element_kind != "face":
         raise UnsupportedError("Cutting through singularities needs a face-based field.")
     if field.sing_local_cycles is None:
         field = principal_matching(field)
-    return cut_mesh_with_singularities(field.bundle.mesh, field.sing_local_cycles)
+    return cut_mesh_with_singularities(field.bundle.mesh, field.sing_local_cycles, keep_edges)

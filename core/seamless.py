@@ -100,7 +100,7 @@ def _kkt_solve(A, C, b, d, reg):
 
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
-                         rounding="batch"):
+                         rounding="batch", groups=None):
     """Integrate a face-based N-field into seamless functions on its cut mesh.
 
     Parameters
@@ -119,6 +119,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     rounding : {"batch", "greedy"}
         "greedy" fixes one variable (the one nearest an integer) per solve, as Directional
         does; "batch" fixes the nearest quarter of the remaining ones per solve.
+    groups : PolygonGroups, optional
+        Keep the mesh uncut inside polygons, so every polygon corner has one value.
 
     Returns
     -------
@@ -138,8 +140,15 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     U_pinv = np.linalg.pinv(U)
 
     matched = principal_matching(field) if field.matching is None else field
-    combed, _ = combing(matched)
-    cut = cut_mesh_with_singularities(mesh, matched.sing_local_cycles)
+    preferred = None if groups is None else groups.internal
+    combed, seams = combing(matched, preferred)
+    keep = None
+    if groups is not None:
+        keep = np.zeros(mesh.n_edges, dtype=bool)
+        keep[bundle.inner_edges[groups.internal]] = True
+    cut = cut_mesh_with_singularities(mesh, matched.sing_local_cycles, keep)
+    if not np.all(cut.cut_edges[bundle.inner_edges[seams]]):
+        raise FieldError("Internal error: a seam of the combed field lies off the cut.")
     cut_mesh = TriMesh(cut.V, cut.F)
     cut_bundle = FaceTangentBundle(cut_mesh)
     nVc, nF = len(cut.V), mesh.n_faces

@@ -315,6 +315,86 @@ class DIRECTIONAL_OT_trace_streamlines(_MeshOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+# ------------------------------------------------------------- parameterization
+def _write_uv(mesh, name, corner_uv, tri_loops):
+    """A new UV layer from per-triangle-corner UVs (nT, 3, 2) (replacing a layer of that name)."""
+    old = mesh.uv_layers.get(name)
+    if old is not None:
+        mesh.uv_layers.remove(old)
+    layer = mesh.uv_layers.new(name=name, do_init=False)
+    uv = np.zeros((len(mesh.loops), 2), dtype=np.float32)
+    uv[tri_loops.ravel()] = corner_uv.reshape(-1, 2)
+    layer.uv.foreach_set("vector", uv.ravel())
+    return layer
+
+
+class DIRECTIONAL_OT_parameterize(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.parameterize"
+    bl_label = "Seamless Parameterization"
+    bl_description = ("Integrate the field into a seamless UV layout (a new UV layer, others untouched): "
+                      "integer grid lines meet across the cuts, so tiling textures run on")
+    bl_options = {'REGISTER', 'UNDO'}
+    needs_field = True
+
+    spacing: FloatProperty(name="Grid Spacing", description="Size of one UV unit, in mean edge lengths",
+                           default=3.0, min=0.05, max=1000.0)
+    seamless: EnumProperty(
+        name="Seamless", description="How the layout continues across the cuts",
+        items=[('INTEGER', "Fully Seamless", "Integer jumps: grid lines meet across cuts"),
+               ('ROTATIONAL', "Rotationally Seamless", "Real jumps: directions meet, grid lines may shift")],
+        default='INTEGER')
+    round_singularities: BoolProperty(name="Singularities on Grid Points",
+                                      description="Put every singularity on an integer grid point "
+                                                  "(pure quads for N = 4)", default=False)
+    pack: BoolProperty(name="Packed Layer", description="Also add a layer with the charts packed into the unit "
+                                                        "square (xatlas), for baking", default=False)
+    mark_seams: BoolProperty(name="Mark Seams", description="Mark the cut edges as UV seams on the mesh",
+                             default=False)
+
+    def run(self, context, core):
+        ob = context.active_object
+        me = ob.data
+        mesh, bundle, field, poly = self.source_field(context, core)
+        if (field.N // 2 if field.N % 2 == 0 else field.N) < 2:
+            raise mesh_data.BlenderMeshError("A UV layout needs two independent functions: use N = 3 or more.")
+        groups = core.polygon_groups(bundle, poly)
+        scale = 1.0 / (self.spacing * _mean_edge_length(mesh))
+        result = core.seamless_integration(field, scale=scale, integral=self.seamless == 'INTEGER',
+                                           round_singularities=self.round_singularities, groups=groups)
+        tri_loops = np.empty(3 * len(me.loop_triangles), dtype=np.int32)
+        me.loop_triangles.foreach_get("loops", tri_loops)
+        tri_loops = tri_loops.reshape(-1, 3)
+        uv = result.functions[:, :2][result.cut.F]
+        _write_uv(me, "Directional Seamless", uv, tri_loops)
+        e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+        flipped = int(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0))
+        if self.pack:
+            import xatlas
+
+            atlas = xatlas.Atlas()
+            atlas.add_mesh(result.cut.V.astype(np.float32), result.cut.F.astype(np.uint32),
+                           uvs=result.functions[:, :2].astype(np.float32))
+            options = xatlas.ChartOptions()
+            options.use_input_mesh_uvs = True
+            atlas.generate(options, xatlas.PackOptions())
+            _, indices, packed = atlas[0]
+            _write_uv(me, "Directional Packed", packed[indices], tri_loops)
+        if self.mark_seams:
+            seams = mesh_data.edge_flags(me, "use_seam")
+            n = len(me.edges)
+            ev = np.empty(2 * n, dtype=np.int32)
+            me.edges.foreach_get("vertices", ev)
+            cut = mesh.EV[result.cut.cut_edges]
+            nV = len(mesh.V)
+            key = np.minimum(ev[0::2], ev[1::2]).astype(np.int64) * nV + np.maximum(ev[0::2], ev[1::2])
+            cut_key = np.minimum(cut[:, 0], cut[:, 1]) * nV + np.maximum(cut[:, 0], cut[:, 1])
+            me.edges.foreach_set("use_seam", seams | np.isin(key, cut_key))
+        kind = "fully" if result.integral else "rotationally"
+        self.report({'INFO'}, f"UV layer 'Directional Seamless' ({kind} seamless, {len(result.cut_edges)} cut edges, "
+                              f"{flipped} flipped triangles, {result.solves} solves).")
+        return {'FINISHED'}
+
+
 # ----------------------------------------------------------------------- scalars
 SCALARS = [
     ('INDEX', "Singularity Index", "Index of every vertex (per vertex)"),
@@ -491,6 +571,7 @@ classes = (
     DIRECTIONAL_OT_show_glyphs,
     DIRECTIONAL_OT_trace_streamlines,
     DIRECTIONAL_OT_show_scalar,
+    DIRECTIONAL_OT_parameterize,
     DIRECTIONAL_OT_import_field,
     DIRECTIONAL_OT_export_field,
 )

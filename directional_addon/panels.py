@@ -77,5 +77,21 @@ class VIEW3D_PT_directional_visualize(_DirectionalPanel, bpy.types.Panel):
         row.operator("directional.export_field", icon='EXPORT')
 
 
-classes = (VIEW3D_PT_directional_field, VIEW3D_PT_directional_singularities, VIEW3D_PT_directional_visualize)
+class VIEW3D_PT_directional_parameterize(_DirectionalPanel, bpy.types.Panel):
+    bl_label = "Parameterize"
+
+    def draw(self, context):
+        settings = context.scene.directional
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(settings, "uv_spacing")
+        layout.prop(settings, "uv_round_singularities")
+        layout.prop(settings, "uv_pack")
+        op = layout.operator("directional.parameterize", icon='UV')
+        op.spacing, op.round_singularities, op.pack = (settings.uv_spacing, settings.uv_round_singularities,
+                                                       settings.uv_pack)
+
+
+classes = (VIEW3D_PT_directional_field, VIEW3D_PT_directional_singularities, VIEW3D_PT_directional_visualize,
+           VIEW3D_PT_directional_parameterize)
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -27,6 +27,12 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                                     default=1.0, min=1e-4, max=1e4, soft_max=100.0)
     prescribed_index: IntProperty(name="Index", description="Index numerator of prescribed singularities (k/N)",
                                   default=1, min=-12, max=12)
+    uv_spacing: FloatProperty(name="Grid Spacing", description="Size of one UV unit, in mean edge lengths",
+                              default=3.0, min=0.05, max=1000.0)
+    uv_round_singularities: BoolProperty(name="Singularities on Grid Points",
+                                         description="Put every singularity on an integer grid point", default=False)
+    uv_pack: BoolProperty(name="Packed Layer", description="Also add a layer packed into the unit square (xatlas)",
+                          default=False)
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
     streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",

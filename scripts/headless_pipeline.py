@@ -10,8 +10,9 @@ extension zip into a throwaway Blender user folder first:
     python scripts/headless_pipeline.py -- --install dist/directional_fields-0.1.0-linux_x64.zip
 
 Steps: design a field (aligned to sharp edges and boundaries), mark its
-singularities, draw glyphs, trace streamlines, colour by curl, save a .blend, render
-preview images (Cycles, CPU) and print a summary with the time of every stage.
+singularities, draw glyphs, trace streamlines, colour by curl, integrate a seamless UV
+layer, save a .blend, render preview images (Cycles, CPU: the field, and a checker
+texture through the seamless UVs) and print a summary with the time of every stage.
 Options: --subdivisions for Suzanne, --N, --samples, --resolution, --no-render.
 """
 
@@ -76,6 +77,26 @@ def attribute_material(name, attribute, strength=1.0):
     shader = nodes.new("ShaderNodeBsdfPrincipled")
     out = nodes.new("ShaderNodeOutputMaterial")
     links.new(attr.outputs["Color"], shader.inputs["Base Color"])
+    links.new(shader.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def checker_material(name, uv_layer):
+    """A material tiling a checker texture through a UV layer: seams show as breaks."""
+    mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nodes, links = mat.node_tree.nodes, mat.node_tree.links
+    nodes.clear()
+    uv = nodes.new("ShaderNodeUVMap")
+    uv.uv_map = uv_layer
+    checker = nodes.new("ShaderNodeTexChecker")
+    checker.inputs["Scale"].default_value = 2.0
+    checker.inputs["Color1"].default_value = (0.9, 0.9, 0.9, 1)
+    checker.inputs["Color2"].default_value = (0.15, 0.25, 0.6, 1)
+    shader = nodes.new("ShaderNodeBsdfPrincipled")
+    out = nodes.new("ShaderNodeOutputMaterial")
+    links.new(uv.outputs["UV"], checker.inputs["Vector"])
+    links.new(checker.outputs["Color"], shader.inputs["Base Color"])
     links.new(shader.outputs[0], out.inputs["Surface"])
     return mat
 
@@ -146,6 +167,8 @@ def main():
     stage("streamlines")
     operator("show_scalar", ob, quantity='CURL')
     stage("curl colours")
+    operator("parameterize", ob, spacing=2.5)
+    stage("seamless UV layer")
 
     os.makedirs(args.output, exist_ok=True)
     blend = os.path.abspath(os.path.join(args.output, "directional_pipeline.blend"))
@@ -164,7 +187,15 @@ def main():
         path = os.path.abspath(os.path.join(args.output, "preview_field.png"))
         render(path, args.samples)
         images.append(path)
-        stage("render the preview")
+        # the seamless UV layout, with the field objects hidden
+        for result in results.values():
+            result.hide_render = True
+        ob.data.materials.clear()
+        ob.data.materials.append(checker_material("Directional Checker", "Directional Seamless"))
+        path = os.path.abspath(os.path.join(args.output, "preview_uv.png"))
+        render(path, args.samples)
+        images.append(path)
+        stage("render the previews")
 
     me = ob.data
     markers = [o for o in bpy.data.objects if o.get("directional_source") == ob.name

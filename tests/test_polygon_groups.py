@@ -81,3 +81,19 @@ def test_index_prescription_keeps_polygons_rigid(grouped):
     np.testing.assert_allclose(core.raw_to_polyvector(back), core.raw_to_polyvector(result.field.raw), atol=1e-9)
     matched = core.principal_matching(result.field)
     assert list(matched.sing_local_cycles) == [10, 200] and list(matched.sing_indices) == [1, -1]
+
+
+def test_polygons_stay_uncut_in_seamless_integration(grouped):
+    tb, groups = grouped
+    field = core.principal_matching(core.index_prescription(tb, 4, [10, 200], [1, -1], groups=groups).field)
+    res = core.seamless_integration(field, scale=3.0, groups=groups)
+    internal_edges = tb.inner_edges[groups.internal]
+    assert not res.cut.cut_edges[internal_edges].any()
+    # every polygon corner has one value: triangles of a polygon agree at shared vertices
+    mesh = tb.mesh
+    for e in internal_edges[:50]:
+        f, g = mesh.EF[e]
+        for p in mesh.EV[e]:
+            wf = res.cut.F[f][list(mesh.F[f]).index(p)]
+            wg = res.cut.F[g][list(mesh.F[g]).index(p)]
+            assert wf == wg
