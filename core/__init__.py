@@ -30,6 +30,14 @@ from .field_io import (
     write_singularities,
 )
 from .matching import curl, curl_matching, effort_to_indices, principal_matching
+from .hodge import (
+    HodgeDecomposition,
+    HodgeSolver,
+    curl_across_edges,
+    divergence,
+    harmonic_basis,
+    hodge_decomposition,
+)
 from .index_prescription import (
     IndexPrescription,
     IndexPrescriptionSolver,

@@ -1,0 +1,139 @@
+"""Hodge decomposition of face-based vector fields.
+
+With the face bundle's cochain complex (gradient G of piecewise-linear vertex
+functions, curl C across inner edges, ``C G = 0``) and the mass M of face areas, a
+tangent vector field splits into mutually M-orthogonal parts
+
+    v = G alpha  +  M^-1 C^T beta  +  h
+
+exact (a gradient), coexact (curl-only) and harmonic (``G^T M h = 0`` and ``C h = 0``).
+The harmonic space of a closed surface of genus g has dimension 2g; with b > 0
+boundary loops (natural boundary conditions) it has dimension 2g + b - 1.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import FieldError, UnsupportedError
+
+
+@dataclass(frozen=True, eq=False)
+class HodgeDecomposition:
+    """Parts of a vector field, each (nF,) complex128 in the faces' local bases.
+
+    Attributes: exact, coexact, harmonic; potential (nV,) float64 (alpha);
+    copotential (nA,) float64 (beta).
+    """
+
+    exact: np.ndarray
+    coexact: np.ndarray
+    harmonic: np.ndarray
+    potential: np.ndarray
+    copotential: np.ndarray
+
+
+def _flat(z):
+    out = np.empty(2 * z.size)
+    out[0::2], out[1::2] = z.real, z.imag
+    return out
+
+
+def _complex(x):
+    return x[0::2] + 1j * x[1::2]
+
+
+def _solve_semidefinite(A, b):
+    """A x = b for a symmetric positive semi-definite A and b in its range: a slightly
+    shifted factorization plus iterative refinement converges to a solution."""
+    shift = 1e-10 * max(abs(A.diagonal()).max(), 1e-300)
+    lu = spla.splu((A + shift * sp.identity(A.shape[0])).tocsc(), permc_spec="MMD_AT_PLUS_A",
+                   diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    x = lu.solve(b)
+    scale = max(np.abs(b).max(), 1e-300)
+    for _ in range(50):
+        r = b - A @ x
+        if np.abs(r).max() <= 1e-12 * scale:
+            break
+        x = x + lu.solve(r)
+    return x
+
+
+class HodgeSolver:
+    """Factorizations of the two Laplacians, kept for decomposing many fields.
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+    """
+
+    def __init__(self, bundle):
+        if not bundle.has_cochain_complex:
+            raise UnsupportedError("Hodge decomposition needs a face-based tangent bundle.")
+        self.bundle = bundle
+        self.G = bundle.gradient_matrix()
+        self.C = bundle.curl_matrix()
+        self.mass = np.repeat(bundle.masses, 2)
+        self._vertex_laplacian = (self.G.T @ sp.diags(self.mass) @ self.G).tocsr()
+        self._edge_laplacian = (self.C @ sp.diags(1.0 / self.mass) @ self.C.T).tocsr()
+
+    def decompose(self, vectors):
+        """Decompose (nF,) complex vectors (one per face, local bases)."""
+        v = np.asarray(vectors, dtype=np.complex128).ravel()
+        if v.shape != (self.bundle.n_spaces,):
+            raise FieldError(f"Expected one vector per face ({self.bundle.n_spaces}), got {v.size}.")
+        x = _flat(v)
+        alpha = _solve_semidefinite(self._vertex_laplacian, self.G.T @ (self.mass * x))
+        beta = _solve_semidefinite(self._edge_laplacian, self.C @ x)
+        exact = self.G @ alpha
+        coexact = (self.C.T @ beta) / self.mass
+        harmonic = x - exact - coexact
+        return HodgeDecomposition(_complex(exact), _complex(coexact), _complex(harmonic), alpha, beta)
+
+    def inner(self, a, b):
+        """Mass inner product of two (nF,) complex fields (float)."""
+        return float(np.sum(self.bundle.masses * (np.conj(a) * b).real))
+
+
+def hodge_decomposition(bundle, vectors):
+    """:meth:`HodgeSolver.decompose` in one call."""
+    return HodgeSolver(bundle).decompose(vectors)
+
+
+def divergence(bundle, vectors):
+    """(nV,) float64 integrated divergence at every vertex: ``-G^T M v``."""
+    G = bundle.gradient_matrix()
+    return -(G.T @ (np.repeat(bundle.masses, 2) * _flat(np.asarray(vectors, np.complex128))))
+
+
+def curl_across_edges(bundle, vectors):
+    """(nA,) float64 curl ``C v`` of a vector field across every inner edge."""
+    return bundle.curl_matrix() @ _flat(np.asarray(vectors, np.complex128))
+
+
+def harmonic_basis(bundle, tolerance=1e-6, seed=0):
+    """M-orthonormal basis of the harmonic fields, (k, nF) complex128; k = 2g on closed
+    meshes, 2g + b - 1 with b boundary loops.
+
+    The harmonic parts of 2g + b + 4 random fields (b boundary loops) are
+    orthonormalised; directions weaker than ``tolerance`` times the random fields' norm
+    are round-off and dropped.
+    """
+    solver = HodgeSolver(bundle)
+    mesh = bundle.mesh
+    rng = np.random.default_rng(seed)
+    count = 2 * mesh.genus + len(mesh.boundary_loops) + 4
+    parts, norm = [], 0.0
+    for _ in range(count):
+        z = rng.normal(size=bundle.n_spaces) + 1j * rng.normal(size=bundle.n_spaces)
+        norm = max(norm, np.sqrt(solver.inner(z, z)))
+        parts.append(solver.decompose(z).harmonic)
+    H = np.array(parts) * np.sqrt(bundle.masses)[None, :]
+    real = np.concatenate([H.real, H.imag], axis=1)
+    _, s, vt = np.linalg.svd(real, full_matrices=False)
+    keep = s > tolerance * norm
+    basis = vt[keep]
+    n = bundle.n_spaces
+    return (basis[:, :n] + 1j * basis[:, n:]) / np.sqrt(bundle.masses)[None, :]
