@@ -276,3 +276,13 @@ def test_seamless_uv_layer(mesh_name, core):
         assert np.abs(t - np.rint(t)).max() < 1e-3
     assert jumps > 0
     assert geometry_snapshot(ob) == before
+
+
+def test_curvature_alignment_on_a_torus(core):
+    ob = _torus()
+    assert run(bpy.ops.directional.design_field, ob, N=4, align_curvature=True, curvature_weight=1.0,
+               align_boundary=False, align_sharp=False) == {'FINISHED'}
+    assert run(bpy.ops.directional.show_singularities, ob) == {'FINISHED'}
+    per_vertex = np.empty(len(ob.data.vertices), np.int32)
+    ob.data.attributes["directional_singularity"].data.foreach_get("value", per_vertex)
+    assert not per_vertex.any()  # the principal directions of a torus comb without singularities

@@ -8,6 +8,7 @@ extension and standalone in scripts and tests. Array conventions are stated in
 
 from .alignment import dihedral_angles, edge_constraints, sharp_edges
 from .combing import CutMesh, combing, cut_mesh_with_field_singularities, cut_mesh_with_singularities
+from .curvature import PrincipalCurvature, principal_curvature
 from .errors import (
     DegenerateFaceError,
     DirectionalError,

@@ -106,6 +106,13 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
     alignment_weight: FloatProperty(name="Alignment Weight",
                                     description="Weight of soft alignment against smoothness",
                                     default=1.0, min=1e-4, max=1e4, soft_max=100.0)
+    align_curvature: BoolProperty(name="Principal Curvature",
+                                  description="Follow the principal curvature directions where the surface is "
+                                              "clearly curved more one way than the other (soft)",
+                                  default=False)
+    curvature_weight: FloatProperty(name="Curvature Weight",
+                                    description="Weight of curvature alignment against smoothness",
+                                    default=0.1, min=1e-4, max=1e4, soft_max=10.0)
 
     def run(self, context, core):
         ob = context.active_object
@@ -136,7 +143,18 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
             self.report({'INFO'}, f"Designed a {self.N}-field with {len(vertices)} prescribed singularities "
                                   f"(constraint error {result.error:.1e}).")
             return {'FINISHED'}
-        if chosen.any():
+        if self.align_curvature:
+            # curvature alignment is soft, so every constraint is: edges first, curvature elsewhere
+            pc = core.principal_curvature(bundle)
+            faces = np.arange(bundle.n_spaces)
+            directions = pc.d_max.copy()
+            weights = self.curvature_weight * pc.confidence + 1e-6
+            if chosen.any():
+                edge_faces, edge_directions = core.edge_constraints(mesh, chosen)
+                directions[edge_faces] = bundle.to_intrinsic(edge_faces, edge_directions)
+                weights[edge_faces] = self.alignment_weight
+            field = core.power_field(bundle, self.N, faces, directions, hard=False, weights=weights, groups=groups)
+        elif chosen.any():
             faces, directions = core.edge_constraints(mesh, chosen)
             weights = np.full(len(faces), self.alignment_weight)
             field = core.power_field(bundle, self.N, faces, directions, hard=self.constraint == 'HARD',

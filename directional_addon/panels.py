@@ -25,15 +25,19 @@ class VIEW3D_PT_directional_field(_DirectionalPanel, bpy.types.Panel):
         layout.use_property_split = True
         layout.prop(settings, "N")
         col = layout.column(heading="Align to")
-        for name in ("align_boundary", "align_sharp", "align_seams", "align_selected", "align_by_angle"):
+        for name in ("align_boundary", "align_sharp", "align_seams", "align_selected", "align_by_angle",
+                     "align_curvature"):
             col.prop(settings, name)
         row = layout.row()
         row.active = settings.align_by_angle
         row.prop(settings, "sharp_angle")
         layout.prop(settings, "constraint")
         row = layout.row()
-        row.active = settings.constraint == 'SOFT'
+        row.active = settings.constraint == 'SOFT' or settings.align_curvature
         row.prop(settings, "alignment_weight")
+        row = layout.row()
+        row.active = settings.align_curvature
+        row.prop(settings, "curvature_weight")
         op = layout.operator("directional.design_field", icon='FORCE_MAGNETIC')
         for name in DESIGN_SETTINGS:
             setattr(op, name, getattr(settings, name))

@@ -25,6 +25,10 @@ class DirectionalSettings(bpy.types.PropertyGroup):
         default='HARD')
     alignment_weight: FloatProperty(name="Alignment Weight", description="Weight of soft alignment against smoothness",
                                     default=1.0, min=1e-4, max=1e4, soft_max=100.0)
+    align_curvature: BoolProperty(name="Principal Curvature",
+                                  description="Follow the principal curvature directions (soft)", default=False)
+    curvature_weight: FloatProperty(name="Curvature Weight", description="Weight of curvature alignment",
+                                    default=0.1, min=1e-4, max=1e4, soft_max=10.0)
     prescribed_index: IntProperty(name="Index", description="Index numerator of prescribed singularities (k/N)",
                                   default=1, min=-12, max=12)
     uv_spacing: FloatProperty(name="Grid Spacing", description="Size of one UV unit, in mean edge lengths",
@@ -40,7 +44,8 @@ class DirectionalSettings(bpy.types.PropertyGroup):
 
 
 DESIGN_SETTINGS = ("N", "align_boundary", "align_sharp", "align_seams", "align_selected",
-                   "align_by_angle", "sharp_angle", "constraint", "alignment_weight")
+                   "align_by_angle", "sharp_angle", "constraint", "alignment_weight", "align_curvature",
+                   "curvature_weight")
 
 
 def register():
