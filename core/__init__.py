@@ -45,6 +45,7 @@ from .index_prescription import (
     index_prescription,
     singularity_cycle_indices,
 )
+from .isoline_mesh import IsolineMesh, line_families, mesh_isolines
 from .mesh_io import PolygonMesh, read_mesh, write_mesh
 from .polygon_groups import PolygonGroups, polygon_groups
 from .power_field import (

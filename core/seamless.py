@@ -50,20 +50,25 @@ class SeamlessIntegration:
     reduction : (N, n) float64         F = reduction @ f.
     functions : (nVc, n) float64       the independent functions f per cut vertex.
     cut_edges : (k,) int64             original inner edges along the cut.
+    cut_matching : (k,) int64          combed matching m of every cut edge (face EF0 -> EF1).
     translations : (k, n) float64      tau_e of every cut edge.
     integral : bool                    whether the translations were rounded to integers.
     energy : float                     fitting energy.
     solves : int                       factorizations used (1 without rounding).
+    unrounded_singularities : int      singular values that could not be made integral
+                                       together with the others (round_singularities).
     """
 
     cut: object
     reduction: np.ndarray
     functions: np.ndarray
     cut_edges: np.ndarray
+    cut_matching: np.ndarray
     translations: np.ndarray
     integral: bool
     energy: float
     solves: int
+    unrounded_singularities: int = 0
 
     @property
     def N_functions(self):
@@ -233,20 +238,37 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
             stages.append((singular[:, None] * n + np.arange(n)).ravel())
         stages.append(n_f_vars + np.arange(k_cut * n))
+        unroundable = []
         for candidates in stages:
-            while candidates.size:
+            skip = np.zeros(candidates.size, dtype=bool)
+            greedy = rounding == "greedy"
+            while True:
                 distance = np.abs(x[candidates] - np.rint(x[candidates]))
-                open_ = np.flatnonzero(distance > 1e-10)
+                open_ = np.flatnonzero((distance > 1e-10) & ~skip)
                 if open_.size == 0:
                     break
                 order = open_[np.argsort(distance[open_], kind="stable")]
-                take = order[:1] if rounding == "greedy" else order[: max(1, open_.size // 4)]
+                take = order[:1] if greedy else order[: max(1, open_.size // 4)]
                 fixed_cols.extend(candidates[take].tolist())
                 fixed_vals.extend(np.rint(x[candidates[take]]).tolist())
-                x = solve()
+                trial = solve()
                 solves += 1
+                if np.abs(trial[fixed_cols] - np.asarray(fixed_vals)).max() < 1e-8:
+                    x = trial
+                    continue
+                # these roundings contradict earlier ones: undo, retry one by one, or give up on it
+                del fixed_cols[-take.size:], fixed_vals[-take.size:]
+                if take.size > 1:
+                    greedy = True
+                else:
+                    skip[take] = True
+                    unroundable.extend(candidates[take].tolist())
+        if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
+            raise FieldError("Rounding the translations to integers failed: they contradict each other.")
     f = x[:n_f_vars].reshape(nVc, n)
     tau = x[n_f_vars:].reshape(k_cut, n)
     residual = G @ (f @ U.T) - interleaved
     energy = float(np.sum(mass2[:, None] * residual ** 2))
-    return SeamlessIntegration(cut, U, f, cut_edges, tau, bool(integral), energy, solves)
+    unrounded = len(unroundable) // n if integral and round_singularities else 0
+    return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
+                               unrounded)

@@ -1,0 +1,427 @@
+"""Polygonal meshes from the integer isolines of a seamless N-function.
+
+Every triangle holds straight pieces of the integer isolines of each line family
+(the functions ``c . f``, one per pair of opposite rows of the reduction). Their
+arrangement is computed in exact rational arithmetic (Python ``Fraction``): function
+values are exact rationals, equal across the cut by construction (integer
+permutations and translations), so no floating-point predicate decides topology.
+Points are identified globally by canonical keys (a mesh vertex; a parameter on a
+mesh edge; a point inside one triangle). The arrangement's cells are merged across
+triangle edges into the polygons of the output mesh, whose vertices are the points
+where isolines of different families cross (and where isolines meet the boundary).
+"""
+
+from dataclasses import dataclass
+from fractions import Fraction
+from functools import cmp_to_key
+
+import numpy as np
+
+from .errors import FieldError
+
+
+@dataclass(frozen=True, eq=False)
+class IsolineMesh:
+    """A polygon mesh.
+
+    Attributes
+    ----------
+    V : (nV, 3) float64
+    faces : list of (k,) int64 arrays, counter-clockwise seen from outside.
+    vertex_face : (nV,) int64        input triangle each output vertex lies in (or on).
+    vertex_barycentric : (nV, 3) float64 its barycentric coordinates there.
+    n_open_regions : int             regions that did not close into a single polygon.
+    """
+
+    V: np.ndarray
+    faces: list
+    vertex_face: np.ndarray
+    vertex_barycentric: np.ndarray
+    n_open_regions: int
+
+    @property
+    def face_degrees(self):
+        return np.array([len(f) for f in self.faces], dtype=np.int64)
+
+
+def line_families(reduction):
+    """(L, n) int64 coefficient rows of the distinct line families (rows of the reduction
+    up to sign)."""
+    U = np.asarray(reduction, dtype=float)
+    rows = []
+    for r in np.rint(U).astype(np.int64):
+        if not np.any(r):
+            continue
+        if not any(np.array_equal(r, q) or np.array_equal(r, -q) for q in rows):
+            rows.append(r)
+    if not np.allclose(U, np.rint(U)):
+        raise FieldError("Meshing needs an integer linear reduction.")
+    return np.array(rows, dtype=np.int64)
+
+
+def _exact_values(integration, mesh, singular_vertices, resolution):
+    """Exact rational function values (n Fractions) for every cut vertex."""
+    cut = integration.cut
+    n = integration.functions.shape[1]
+    U = integration.reduction
+    U_pinv = np.linalg.pinv(U)
+    N = U.shape[0]
+    tau = np.rint(integration.translations).astype(np.int64)
+    if np.abs(integration.translations - tau).max(initial=0) > 1e-6:
+        raise FieldError("Meshing needs a fully seamless integration (integer translations).")
+    # links between cut vertices across every cut edge: f(w_g) = A f(w_f) + A tau, A = Q^-1
+    links = {}
+    combed_shift = integration.cut_matching
+    for i, e in enumerate(integration.cut_edges):
+        m = int(combed_shift[i])
+        P = np.zeros((N, N))
+        P[np.arange(N), (np.arange(N) + m) % N] = 1.0
+        Q = np.rint(U_pinv @ P @ U).astype(np.int64)
+        A = np.rint(np.linalg.inv(Q)).astype(np.int64)
+        t = A @ tau[i]
+        f_face, g_face = mesh.EF[e]
+        for p in mesh.EV[e]:
+            wf = cut.F[f_face, list(mesh.F[f_face]).index(p)]
+            wg = cut.F[g_face, list(mesh.F[g_face]).index(p)]
+            if wf == wg:
+                continue
+            Ainv = np.rint(np.linalg.inv(A)).astype(np.int64)
+            links.setdefault(wf, []).append((wg, A, t))
+            links.setdefault(wg, []).append((wf, Ainv, -(Ainv @ t)))
+    scale = 1 << resolution
+    values = [None] * len(cut.V)
+    singular = set(int(v) for v in singular_vertices)
+    for w in range(len(cut.V)):
+        if values[w] is not None or w not in links:
+            continue
+        # transforms of every cut vertex of this original vertex from the root w
+        transform = {w: (np.eye(n, dtype=np.int64), np.zeros(n, dtype=np.int64))}
+        stack, closing = [w], []
+        while stack:
+            x = stack.pop()
+            R, t = transform[x]
+            for y, A, s in links[x]:
+                candidate = (A @ R, A @ t + s)
+                if y not in transform:
+                    transform[y] = candidate
+                    stack.append(y)
+                else:
+                    closing.append((y, candidate))
+        root = _root_value(integration.functions[w], transform, closing, n, scale,
+                           int(cut.to_original[w]) in singular)
+        for y, (R, t) in transform.items():
+            values[y] = [sum(int(R[i, j]) * root[j] for j in range(n)) + int(t[i]) for i in range(n)]
+    for w in range(len(cut.V)):
+        if values[w] is None:
+            values[w] = [Fraction(int(round(x * scale)), scale) for x in integration.functions[w]]
+    return values
+
+
+def _root_value(floats, transform, closing, n, scale, singular):
+    """Exact value of a root cut vertex: snapped, or for a singular vertex the exact fixed
+    point of the transform around it."""
+    for y, (R2, t2) in closing:
+        R1, t1 = transform[y]
+        # R1 r + t1 = R2 r + t2  ->  (R1 - R2) r = t2 - t1
+        D = R1 - R2
+        if np.any(D):
+            rows = [[Fraction(int(D[i, j])) for j in range(n)] + [Fraction(int(t2[i] - t1[i]))] for i in range(n)]
+            solution = _solve_exact(rows, n)
+            if solution is not None:
+                return solution
+    return [Fraction(int(round(x * scale)), scale) for x in floats]
+
+
+def _solve_exact(rows, n):
+    """Gauss-Jordan on an augmented n x (n+1) Fraction matrix; None if singular."""
+    rows = [r[:] for r in rows]
+    for c in range(n):
+        pivot = next((r for r in range(c, n) if rows[r][c] != 0), None)
+        if pivot is None:
+            return None
+        rows[c], rows[pivot] = rows[pivot], rows[c]
+        p = rows[c][c]
+        rows[c] = [x / p for x in rows[c]]
+        for r in range(n):
+            if r != c and rows[r][c] != 0:
+                k = rows[r][c]
+                rows[r] = [a - k * b for a, b in zip(rows[r], rows[c])]
+    return [rows[i][n] for i in range(n)]
+
+
+def _floor(x):
+    return x.numerator // x.denominator
+
+
+def _ceil(x):
+    return -((-x.numerator) // x.denominator)
+
+
+def _cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def mesh_isolines(integration, mesh, singular_vertices=()):
+    """Polygon mesh of the integer isolines of a fully seamless integration.
+
+    Parameters
+    ----------
+    integration : SeamlessIntegration (integral)
+    mesh : TriMesh, the integrated (uncut) mesh.
+    singular_vertices : (k,) int64, the field's singular vertices.
+
+    Returns
+    -------
+    IsolineMesh
+    """
+    families = line_families(integration.reduction)
+    values = _exact_values(integration, mesh, singular_vertices, resolution=24)
+    cut = integration.cut
+    F, Fo = cut.F, mesh.F
+    EV = mesh.EV
+    nV = len(mesh.V)
+    edge_of = {(min(a, b), max(a, b)): e for e, (a, b) in enumerate(EV)}
+
+    keys = {}            # canonical key -> output point id
+    point_xyz, point_face, point_bary = [], [], []
+
+    def point_id(t, bary):
+        zeros = [k for k in range(3) if bary[k] == 0]
+        if len(zeros) == 2:
+            k = 3 - sum(zeros)
+            key = ("v", int(Fo[t, k]))
+        elif len(zeros) == 1:
+            k0 = (zeros[0] + 1) % 3
+            k1 = (zeros[0] + 2) % 3
+            a, b = int(Fo[t, k0]), int(Fo[t, k1])
+            s = bary[k1] if a < b else bary[k0]
+            key = ("e", edge_of[(min(a, b), max(a, b))], s)
+        else:
+            key = ("f", t, bary[0], bary[1])
+        pid = keys.get(key)
+        if pid is None:
+            pid = len(point_xyz)
+            keys[key] = pid
+            point_xyz.append(sum(float(bary[k]) * mesh.V[Fo[t, k]] for k in range(3)))
+            point_face.append(t)
+            point_bary.append([float(b) for b in bary])
+        return pid, key
+
+    # per triangle: cells of the arrangement, as cycles of (point id) with the kind of each edge
+    piece_owner = {}     # undirected non-isoline piece on a mesh edge -> list of cell ids
+    cells = []           # list of lists of (from point, to point, is_isoline, piece key)
+    iso_pieces = set()   # undirected isoline pieces, over the whole mesh
+    one, zero = Fraction(1), Fraction(0)
+    for t in range(len(F)):
+        g = [[sum(int(c[j]) * values[F[t, k]][j] for j in range(len(c))) for k in range(3)] for c in families]
+        corners = [(one, zero, zero), (zero, one, zero), (zero, zero, one)]
+        segments = []  # (family, level, P, Q) barycentric endpoints
+        for l, gl in enumerate(g):
+            lo, hi = min(gl), max(gl)
+            if lo == hi:
+                continue
+            for c in range(_ceil(lo), _floor(hi) + 1):
+                pts = []
+                for k in range(3):
+                    a, b = gl[k], gl[(k + 1) % 3]
+                    if a == b:
+                        continue
+                    if (a - c) * (b - c) <= 0:
+                        s = (c - a) / (b - a)
+                        bary = [zero, zero, zero]
+                        bary[k] = 1 - s
+                        bary[(k + 1) % 3] = s
+                        bary = tuple(bary)
+                        if bary not in pts:
+                            pts.append(bary)
+                if len(pts) == 2:
+                    segments.append((l, c, pts[0], pts[1]))
+        # points on every segment: end points and crossings with other families
+        on_segment = [[s[2], s[3]] for s in segments]
+        for i in range(len(segments)):
+            for j in range(i + 1, len(segments)):
+                li, ci = segments[i][0], segments[i][1]
+                lj, cj = segments[j][0], segments[j][1]
+                if li == lj:
+                    continue
+                p = _crossing(g[li], ci, g[lj], cj)
+                if p is None or min(p) < 0:
+                    continue
+                if p not in on_segment[i]:
+                    on_segment[i].append(p)
+                if p not in on_segment[j]:
+                    on_segment[j].append(p)
+        # planar graph of the triangle in reference coordinates (x, y) = (b1, b2)
+        edges = {}  # (u, v) point ids -> is_isoline
+        pieces = {}  # (u, v) -> (mesh edge, min, max) for pieces of the triangle's boundary
+        coord = {}
+        for i, s in enumerate(segments):
+            P, Q = s[2], s[3]
+            d = (Q[1] - P[1], Q[2] - P[2])
+            pts = sorted(on_segment[i], key=lambda b: (b[1] - P[1]) * d[0] + (b[2] - P[2]) * d[1])
+            ids = []
+            for b in pts:
+                pid, _ = point_id(t, b)
+                coord[pid] = (b[1], b[2])
+                ids.append(pid)
+            for u, v in zip(ids[:-1], ids[1:]):
+                if u != v:
+                    edges[(u, v)] = True
+                    edges[(v, u)] = True
+        # the triangle's boundary, split at every point on it
+        boundary_points = {k: [] for k in range(3)}
+        for pid, (x, y) in list(coord.items()):
+            b = (1 - x - y, x, y)
+            for k in range(3):
+                if b[(k + 2) % 3] == 0:
+                    boundary_points[k].append((b[(k + 1) % 3], pid))
+        for k in range(3):
+            pid, _ = point_id(t, corners[k])
+            coord[pid] = (corners[k][1], corners[k][2])
+            boundary_points[k].append((zero, pid))
+            boundary_points[(k + 2) % 3].append((one, pid))
+        for k in range(3):
+            chain = [pid for _, pid in sorted(set(boundary_points[k]))]
+            a, b = int(Fo[t, k]), int(Fo[t, (k + 1) % 3])
+            e = edge_of[(min(a, b), max(a, b))]
+            for u, v in zip(chain[:-1], chain[1:]):
+                if u == v:
+                    continue
+                if (u, v) not in edges:
+                    edges[(u, v)] = False
+                    edges[(v, u)] = False
+                pieces[(u, v)] = pieces[(v, u)] = (e, min(u, v), max(u, v))
+        # cells: faces of the planar graph, walked counter-clockwise
+        out = {}
+        for (u, v) in edges:
+            out.setdefault(u, []).append(v)
+        for u, nbrs in out.items():
+            o = coord[u]
+            nbrs.sort(key=cmp_to_key(lambda a, b: _angle_cmp(o, coord[a], coord[b])))
+        used = set()
+        for (u, v) in edges:
+            if (u, v) in used:
+                continue
+            cycle = []
+            a, b = u, v
+            while (a, b) not in used:
+                used.add((a, b))
+                cycle.append((a, b))
+                nbrs = out[b]
+                i = nbrs.index(a)
+                a, b = b, nbrs[(i - 1) % len(nbrs)]
+            area = sum(_cross((0, 0), coord[x], coord[y]) for x, y in cycle)
+            if area <= 0:
+                continue  # the outside of the triangle
+            cell = len(cells)
+            record = []
+            for x, y in cycle:
+                iso = edges[(x, y)]
+                piece = None if iso else pieces.get((x, y))
+                record.append((x, y, iso, piece))
+                if piece is not None:
+                    piece_owner.setdefault(piece, []).append((cell, x, y))
+            cells.append(record)
+        for (u, v), iso in edges.items():
+            if iso and u < v:
+                iso_pieces.add((u, v))
+    return _assemble(cells, piece_owner, iso_pieces, mesh, point_xyz, point_face, point_bary)
+
+
+def _angle_cmp(o, a, b):
+    """Order directions o->a and o->b counter-clockwise from the positive x axis, exactly."""
+    da = (a[0] - o[0], a[1] - o[1])
+    db = (b[0] - o[0], b[1] - o[1])
+    ha = 0 if (da[1] > 0 or (da[1] == 0 and da[0] > 0)) else 1
+    hb = 0 if (db[1] > 0 or (db[1] == 0 and db[0] > 0)) else 1
+    if ha != hb:
+        return ha - hb
+    c = da[0] * db[1] - da[1] * db[0]
+    return -1 if c > 0 else (1 if c < 0 else 0)
+
+
+def _crossing(g1, c1, g2, c2):
+    """Barycentric point where g1 = c1 and g2 = c2 (linear in the triangle), or None."""
+    # b0 + b1 + b2 = 1; sum b_k g1_k = c1; sum b_k g2_k = c2
+    m = [[Fraction(1), Fraction(1), Fraction(1)], list(g1), list(g2)]
+    rhs = [Fraction(1), c1, c2]
+    det = _det3(m)
+    if det == 0:
+        return None
+    out = []
+    for k in range(3):
+        mk = [row[:] for row in m]
+        for r in range(3):
+            mk[r][k] = rhs[r]
+        out.append(_det3(mk) / det)
+    return tuple(out)
+
+
+def _det3(m):
+    return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+
+
+def _assemble(cells, piece_owner, iso_pieces, mesh, point_xyz, point_face, point_bary):
+    """Merge cells across non-isoline pieces inside the surface; read off polygons."""
+    parent = list(range(len(cells)))
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    boundary_piece = set()
+    for piece, owners in piece_owner.items():
+        if len(owners) == 2:
+            a, b = find(owners[0][0]), find(owners[1][0])
+            if a != b:
+                parent[a] = b
+        else:
+            boundary_piece.add(piece)
+    # directed boundary edges of every region: isoline edges and mesh-boundary pieces
+    region_edges = {}
+    for c, record in enumerate(cells):
+        r = find(c)
+        for x, y, iso, piece in record:
+            if iso or piece in boundary_piece:
+                region_edges.setdefault(r, {})[x] = y
+    # vertices that stay: isoline crossings and isoline ends on the boundary
+    degree = {}
+    for u, v in iso_pieces:
+        degree[u] = degree.get(u, 0) + 1
+        degree[v] = degree.get(v, 0) + 1
+    for piece in boundary_piece:
+        _, u, v = piece
+        degree[u] = degree.get(u, 0) + 1
+        degree[v] = degree.get(v, 0) + 1
+    keep = {p for p, d in degree.items() if d >= 3}
+    faces, open_regions = [], 0
+    new_id = {}
+    for r, succ in region_edges.items():
+        start = next(iter(succ))
+        loop, x = [start], succ[start]
+        while x != start and x in succ and len(loop) <= len(succ):
+            loop.append(x)
+            x = succ[x]
+        if x != start or len(loop) != len(succ):
+            open_regions += 1
+            continue
+        corners = [p for p in loop if p in keep]
+        if len(corners) < 3:
+            open_regions += 1
+            continue
+        faces.append(corners)
+    used = sorted({p for f in faces for p in f})
+    for i, p in enumerate(used):
+        new_id[p] = i
+    V = np.array([point_xyz[p] for p in used]).reshape(-1, 3)
+    return IsolineMesh(
+        V=V,
+        faces=[np.array([new_id[p] for p in f], dtype=np.int64) for f in faces],
+        vertex_face=np.array([point_face[p] for p in used], dtype=np.int64),
+        vertex_barycentric=np.array([point_bary[p] for p in used]).reshape(-1, 3),
+        n_open_regions=open_regions,
+    )

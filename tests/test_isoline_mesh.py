@@ -1,0 +1,74 @@
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+import core
+from conftest import load_field, load_mesh
+from test_polygon_groups import quad_torus
+
+
+def _polygon_check(qm):
+    """Triangulate the polygons and validate them as a TriMesh (manifold, oriented)."""
+    pm = core.PolygonMesh(qm.V, qm.faces)
+    return core.TriMesh(pm.V, pm.F)
+
+
+def test_bumpy_meshes_to_pure_quads_of_the_same_topology():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    mesh = field.bundle.mesh
+    res = core.seamless_integration(field, scale=12 / mesh.bounding_box_diagonal, round_singularities=True)
+    assert res.unrounded_singularities == 0
+    qm = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    assert qm.n_open_regions == 0
+    assert set(qm.face_degrees) == {4}
+    tm = _polygon_check(qm)
+    assert tm.euler_characteristic == mesh.euler_characteristic and not tm.boundary_loops
+    # consistently oriented with the input: polygon normals agree with the surface
+    n_in = mesh.face_normals[qm.vertex_face]
+    for f in qm.faces[:50]:
+        p = qm.V[f]
+        normal = np.cross(p[1] - p[0], p[2] - p[0]) + np.cross(p[2] - p[0], p[3] - p[0])
+        assert normal @ n_in[f].mean(axis=0) > 0
+    # irregular vertices are exactly the singularities: valence 3 at +1/4
+    valence = np.bincount(np.concatenate(qm.faces), minlength=len(qm.V))
+    assert np.sum(valence != 4) == len(field.sing_indices)
+
+
+def test_singularity_free_torus_gives_a_regular_grid():
+    pm = quad_torus(48, 24, 1.0, 0.35)
+    mesh = core.TriMesh(pm.V, pm.F)
+    tb = core.FaceTangentBundle(mesh)
+    pc = core.principal_curvature(tb)
+    field = core.principal_matching(
+        core.power_field(tb, 4, np.arange(tb.n_spaces), pc.d_max, hard=False, weights=pc.confidence + 1e-3).to_raw())
+    res = core.seamless_integration(field, scale=3.0, round_singularities=True)
+    qm = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    assert set(qm.face_degrees) == {4} and qm.n_open_regions == 0
+    tm = _polygon_check(qm)
+    assert tm.euler_characteristic == 0 and tm.genus == 1
+    valence = np.bincount(np.concatenate(qm.faces))
+    assert np.all(valence == 4)
+
+
+def test_line_families():
+    assert core.line_families(core.sign_symmetry(4)).tolist() == [[1, 0], [0, 1]]
+    assert len(core.line_families(core.triangular_symmetry(6))) == 3
+    assert len(core.line_families(np.eye(7))) == 7
+
+
+def test_exact_crossings_separate_nearly_coincident_isolines():
+    """Two isolines of different families crossing 1e-15 apart inside one triangle: floating
+    point would merge or misorder them, the exact arrangement keeps both crossings."""
+    from core.isoline_mesh import _crossing
+
+    eps = Fraction(1, 10 ** 15)
+    g1 = [Fraction(0), Fraction(2), Fraction(0)]          # u: 0 .. 2 along the first edge
+    g2 = [Fraction(0), Fraction(0), Fraction(2)]          # v
+    g3 = [Fraction(0), Fraction(2) + eps, Fraction(2)]    # u + v, tilted by eps
+    a = _crossing(g1, Fraction(1), g2, Fraction(1))
+    b = _crossing(g1, Fraction(1), g3, Fraction(2))
+    assert a != b and sum(a) == 1 and sum(b) == 1
+    # the two crossings differ by far less than double precision resolves around 0.5
+    assert abs(float(a[1]) - float(b[1])) < 1e-14
+    assert a[1] != b[1] or a[2] != b[2]
