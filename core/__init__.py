@@ -55,6 +55,8 @@ from .power_field import (
     rayleigh_quotient,
     smoothness_energy,
 )
+from .quality import MeshQuality, mesh_quality
+from .remesh import QuadRemesh, quad_remesh
 from .representations import (
     polyvector_to_raw,
     power_to_raw,

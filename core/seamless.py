@@ -256,13 +256,25 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                 if np.abs(trial[fixed_cols] - np.asarray(fixed_vals)).max() < 1e-8:
                     x = trial
                     continue
-                # these roundings contradict earlier ones: undo, retry one by one, or give up on it
+                # these roundings contradict earlier ones: undo, retry one by one, then try the
+                # other neighbouring integer (a seam path between two singularities couples the
+                # parity of their values), or give up on it
                 del fixed_cols[-take.size:], fixed_vals[-take.size:]
                 if take.size > 1:
                     greedy = True
-                else:
-                    skip[take] = True
-                    unroundable.extend(candidates[take].tolist())
+                    continue
+                value = x[candidates[take[0]]]
+                other = np.rint(value) + (1.0 if value > np.rint(value) else -1.0)
+                fixed_cols.append(int(candidates[take[0]]))
+                fixed_vals.append(float(other))
+                trial = solve()
+                solves += 1
+                if np.abs(trial[fixed_cols] - np.asarray(fixed_vals)).max() < 1e-8:
+                    x = trial
+                    continue
+                del fixed_cols[-1:], fixed_vals[-1:]
+                skip[take] = True
+                unroundable.extend(candidates[take].tolist())
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
     f = x[:n_f_vars].reshape(nVc, n)

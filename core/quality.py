@@ -1,0 +1,96 @@
+"""Quality metrics of polygon (quad) meshes, against the surface they approximate."""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .errors import DirectionalError
+from .mesh_io import PolygonMesh
+from .sampling import sample_uniform
+from .trimesh import TriMesh
+
+
+@dataclass(frozen=True)
+class MeshQuality:
+    """Figures of a polygon mesh; distances are relative to the reference's bounding-box diagonal."""
+
+    n_faces: int
+    quad_fraction: float
+    irregular_vertices: int
+    mean_angle_deviation: float       # degrees, over quad corners
+    max_angle_deviation: float
+    min_scaled_jacobian: float
+    mean_scaled_jacobian: float
+    hausdorff_to_reference: float     # one-sided: mesh -> reference
+    hausdorff_symmetric: float
+    flipped_faces: int
+    manifold: bool
+    euler_characteristic: int
+    genus: int
+    boundary_loops: int
+
+
+def mesh_quality(V, faces, reference, samples=200_000, seed=0):
+    """Measure a polygon mesh against a reference TriMesh.
+
+    V : (n, 3) float; faces : list of index arrays. Hausdorff distances are estimated on
+    ``samples`` area-uniform points of each surface (nearest-sample distances).
+    """
+    V = np.asarray(V, dtype=np.float64)
+    faces = [np.asarray(f, dtype=np.int64) for f in faces]
+    degrees = np.array([len(f) for f in faces])
+    polygons = PolygonMesh(V, faces)
+    try:
+        tri = TriMesh(polygons.V, polygons.F)
+        manifold, chi, genus, loops = True, tri.euler_characteristic, tri.genus, len(tri.boundary_loops)
+        boundary = tri.is_boundary_vertex
+    except DirectionalError:
+        tri, manifold, chi, genus, loops = None, False, 0, 0, 0
+        boundary = np.zeros(len(V), dtype=bool)
+    valence = np.zeros(len(V), dtype=np.int64)
+    for f in faces:
+        np.add.at(valence, f, 1)
+    used = valence > 0
+    # interior vertices away from valence 4 (boundary vertices are not counted)
+    irregular = int(np.sum(used & ~boundary & (valence != 4)))
+    quads = np.array([f for f in faces if len(f) == 4], dtype=np.int64).reshape(-1, 4)
+    if len(quads):
+        P = V[quads]
+        a = np.roll(P, -1, axis=1) - P
+        b = np.roll(P, 1, axis=1) - P
+        la, lb = np.linalg.norm(a, axis=2), np.linalg.norm(b, axis=2)
+        cos = np.einsum("ijk,ijk->ij", a, b) / (la * lb)
+        angle = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+        normal = np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1])
+        normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+        jac = np.einsum("ijk,ik->ij", np.cross(a, b), normal) / (la * lb)
+        dev = np.abs(angle - 90.0)
+        mean_dev, max_dev = float(dev.mean()), float(dev.max())
+        min_j, mean_j = float(jac.min()), float(jac.mean())
+    else:
+        mean_dev = max_dev = min_j = mean_j = float("nan")
+    diagonal = reference.bounding_box_diagonal
+    _, ref_points = sample_uniform(reference, samples, seed)
+    ref_tree = cKDTree(ref_points)
+    if tri is not None:
+        _, own_points = sample_uniform(tri, samples, seed + 1)
+    else:
+        own_points = V
+    d_to_ref = ref_tree.query(np.vstack([own_points, V]))[0].max()
+    d_from_ref = cKDTree(np.vstack([own_points, V])).query(ref_points)[0].max()
+    # flipped: polygon normal against the reference normal nearest to its centroid
+    centroid = np.array([V[f].mean(axis=0) for f in faces]).reshape(-1, 3)
+    normals = np.array([np.sum(np.cross(V[f] - V[f].mean(0), np.roll(V[f], -1, 0) - V[f].mean(0)), axis=0)
+                        for f in faces]).reshape(-1, 3)
+    nearest = cKDTree(reference.barycenters).query(centroid)[1]
+    flipped = int(np.sum(np.einsum("ij,ij->i", normals, reference.face_normals[nearest]) < 0))
+    return MeshQuality(
+        n_faces=len(faces), quad_fraction=float(np.mean(degrees == 4)) if len(faces) else 0.0,
+        irregular_vertices=irregular, mean_angle_deviation=mean_dev, max_angle_deviation=max_dev,
+        min_scaled_jacobian=min_j, mean_scaled_jacobian=mean_j,
+        hausdorff_to_reference=float(d_to_ref / diagonal),
+        hausdorff_symmetric=float(max(d_to_ref, d_from_ref) / diagonal),
+        flipped_faces=flipped, manifold=manifold, euler_characteristic=int(chi), genus=int(genus),
+        boundary_loops=int(loops),
+    )

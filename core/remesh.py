@@ -1,0 +1,113 @@
+"""Field-aligned quad remeshing: field design, seamless integration, isoline meshing."""
+
+from dataclasses import dataclass
+import time
+
+import numpy as np
+
+from .alignment import edge_constraints, sharp_edges
+from .curvature import principal_curvature
+from .errors import DirectionalError, FieldError
+from .isoline_mesh import mesh_isolines
+from .matching import principal_matching
+from .power_field import power_field
+from .seamless import seamless_integration
+from .tangent_bundle import FaceTangentBundle
+
+
+@dataclass(frozen=True, eq=False)
+class QuadRemesh:
+    """Result of :func:`quad_remesh`.
+
+    V : (n, 3) float64; faces : list of (k,) int64 polygons (all quads when ``pure_quad``).
+    pure_quad : bool, whether every singularity landed on a grid point.
+    message : str, what happened, for the user.
+    singularities : int; times : dict of seconds per stage.
+    """
+
+    V: np.ndarray
+    faces: list
+    pure_quad: bool
+    message: str
+    singularities: int
+    times: dict
+
+
+def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
+                feature_edges=None):
+    """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    target_faces : int
+    sharp_angle : float or None
+        Edges whose dihedral angle exceeds it are followed exactly (None: none).
+    align_boundary : bool
+        Follow the boundary exactly.
+    curvature_weight : float
+        Soft alignment to principal curvature directions (0: off).
+    feature_edges : (nE,) bool, optional
+        More edges to follow (e.g. the user's marked edges).
+
+    Returns
+    -------
+    QuadRemesh. When the singularities cannot all be placed on grid points the result is
+    quad-dominant (a few other polygons) and ``message`` says so; no exception is raised
+    for that.
+    """
+    if int(target_faces) < 4:
+        raise FieldError("Ask for at least 4 faces.")
+    times = {}
+    t = time.perf_counter()
+    bundle = FaceTangentBundle(mesh)
+    chosen = np.zeros(mesh.n_edges, dtype=bool)
+    if sharp_angle is not None:
+        chosen |= sharp_edges(mesh, sharp_angle)
+    if align_boundary:
+        chosen |= mesh.is_boundary_edge
+    if feature_edges is not None:
+        chosen |= np.asarray(feature_edges, dtype=bool)
+    if curvature_weight > 0:
+        pc = principal_curvature(bundle)
+        faces = np.arange(bundle.n_spaces)
+        directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
+        if chosen.any():
+            f_e, d_e = edge_constraints(mesh, chosen)
+            directions[f_e] = bundle.to_intrinsic(f_e, d_e)
+            weights[f_e] = 1e3
+        field = power_field(bundle, 4, faces, directions, hard=False, weights=weights)
+    elif chosen.any():
+        f_e, d_e = edge_constraints(mesh, chosen)
+        field = power_field(bundle, 4, f_e, d_e)
+    else:
+        field = power_field(bundle, 4)
+    field = principal_matching(field.to_raw())
+    times["field"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
+    pure = True
+    try:
+        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=True)
+        pure = integration.unrounded_singularities == 0
+    except DirectionalError:
+        integration, pure = None, False
+    if integration is None:
+        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=False)
+    times["integration"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
+    times["meshing"] = time.perf_counter() - t
+    degrees = polygons.face_degrees
+    quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0
+    if pure and quads == 1.0 and polygons.n_open_regions == 0:
+        message = f"{len(degrees)} quads."
+    else:
+        message = (f"Quad-dominant: {100 * quads:.1f}% of {len(degrees)} faces are quads"
+                   + ("" if pure else "; some singularities could not be placed on grid points")
+                   + (f"; {polygons.n_open_regions} regions did not close (folds in the parameterization)"
+                      if polygons.n_open_regions else "") + ".")
+    return QuadRemesh(polygons.V, polygons.faces, bool(pure and quads == 1.0), message,
+                      int(len(field.sing_indices)), times)
