@@ -35,4 +35,4 @@ def test_core_has_no_blender_and_no_absolute_self_import():
     assert not problems, "\n".join(problems)
 
 
-_STDLIB = {"re", "dataclasses", "typing", "functools", "math", "os", "itertools", "collections", "fractions"}
+_STDLIB = {"re", "dataclasses", "typing", "functools", "math", "os", "itertools", "collections", "fractions", "time"}
