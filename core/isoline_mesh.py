@@ -212,9 +212,24 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
     cells = []           # list of lists of (from point, to point, is_isoline, piece key)
     iso_pieces = set()   # undirected isoline pieces, over the whole mesh
     one, zero = Fraction(1), Fraction(0)
-    for t in range(len(F)):
+    corners = [(one, zero, zero), (zero, one, zero), (zero, zero, one)]
+    # Triangles whose (float) values span no integer, with a margin far above the snapping
+    # error, hold no isoline: their single cell is the triangle itself.
+    g_float = np.einsum("lj,tkj->tlk", families.astype(float), integration.functions[F])
+    crossed = np.any(np.floor(g_float.max(axis=2) + 1e-6) >= np.ceil(g_float.min(axis=2) - 1e-6), axis=1)
+    for t in np.flatnonzero(~crossed):
+        ids = [point_id(t, corners[k])[0] for k in range(3)]
+        record = []
+        cell = len(cells)
+        for k in range(3):
+            a, b = int(Fo[t, k]), int(Fo[t, (k + 1) % 3])
+            u, v = ids[k], ids[(k + 1) % 3]
+            piece = (edge_of[(min(a, b), max(a, b))], min(u, v), max(u, v))
+            record.append((u, v, False, piece))
+            piece_owner.setdefault(piece, []).append((cell, u, v))
+        cells.append(record)
+    for t in np.flatnonzero(crossed):
         g = [[sum(int(c[j]) * values[F[t, k]][j] for j in range(len(c))) for k in range(3)] for c in families]
-        corners = [(one, zero, zero), (zero, one, zero), (zero, zero, one)]
         segments = []  # (family, level, P, Q) barycentric endpoints
         for l, gl in enumerate(g):
             lo, hi = min(gl), max(gl)
