@@ -7,7 +7,7 @@ import pytest
 
 from conftest import DATA, MODULE, USER_DIR, arrays, geometry_snapshot, mesh_object, run
 
-OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar", "parameterize",
+OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar", "parameterize", "quad_remesh",
              "import_field", "export_field"]
 
 
@@ -286,3 +286,22 @@ def test_curvature_alignment_on_a_torus(core):
     per_vertex = np.empty(len(ob.data.vertices), np.int32)
     ob.data.attributes["directional_singularity"].data.foreach_get("value", per_vertex)
     assert not per_vertex.any()  # the principal directions of a torus comb without singularities
+
+
+def test_quad_remesh_makes_a_new_quad_object(core):
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24)
+    ob = bpy.context.active_object
+    before = geometry_snapshot(ob)
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=500) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    me = quads.data
+    sizes = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_total", sizes)
+    assert np.mean(sizes == 4) > 0.95 and 250 < len(sizes) < 1000
+    V, T, _ = arrays(quads)
+    out = core.TriMesh(V, T)
+    assert out.euler_characteristic == 2 and not out.boundary_loops
+    assert geometry_snapshot(ob) == before
+    # again: replaces its own result
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=300) == {'FINISHED'}
+    assert len(_results(ob, "quad_remesh")) == 1

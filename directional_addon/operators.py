@@ -413,6 +413,61 @@ class DIRECTIONAL_OT_parameterize(_MeshOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+# ------------------------------------------------------------------ quad remesh
+class DIRECTIONAL_OT_quad_remesh(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.quad_remesh"
+    bl_label = "Quad Remesh"
+    bl_description = ("Make a field-aligned quad mesh of the active mesh as a new object next to it "
+                      "(the original stays untouched)")
+    bl_options = {'REGISTER', 'UNDO'}
+
+    target_faces: IntProperty(name="Target Faces", description="About how many quads to make",
+                              default=2000, min=8, max=1_000_000)
+    sharp_angle: FloatProperty(name="Sharp Angle", description="Follow edges sharper than this exactly",
+                               subtype='ANGLE', default=math.radians(40), min=0.0, max=math.pi)
+    use_sharp: BoolProperty(name="Follow Sharp Features", description="Follow sharp edges (by angle and marked)",
+                            default=True)
+    align_boundary: BoolProperty(name="Follow Boundaries", description="Follow the mesh boundary", default=True)
+    curvature_weight: FloatProperty(name="Curvature", description="Soft alignment to principal curvature (0: off)",
+                                    default=0.0, min=0.0, max=100.0)
+    use_modifiers: BoolProperty(name="Apply Modifiers", description="Remesh the mesh with its modifiers applied",
+                                default=True)
+    hide_original: BoolProperty(name="Hide Original", description="Hide the original object afterwards",
+                                default=False)
+
+    def run(self, context, core):
+        import time
+
+        start = time.perf_counter()
+        ob = context.active_object
+        V, F, _ = mesh_data.read_mesh(ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers)
+        mesh = core.TriMesh(V, F)
+        features = None
+        if self.use_sharp and not self.use_modifiers:
+            marked = mesh_data.edge_flags(ob.data, "sharp_edge")
+            if marked.any():
+                features = mesh_data.blender_edges_to_core(ob.data, mesh, marked)
+        result = core.quad_remesh(mesh, self.target_faces, sharp_angle=self.sharp_angle if self.use_sharp else None,
+                                  align_boundary=self.align_boundary, curvature_weight=self.curvature_weight,
+                                  feature_edges=features)
+        results.remove_previous(ob, "quad_remesh")
+        degrees = np.array([len(f) for f in result.faces])
+        data = bpy.data.meshes.new(ob.name + ".quads")
+        data.from_pydata([tuple(v) for v in result.V], [], [list(map(int, f)) for f in result.faces])
+        data.update()
+        out = results.link_result(context, ob, "quad_remesh", data, ob.name + ".quads")
+        if self.hide_original:
+            ob.hide_set(True)
+        valence = np.bincount(np.concatenate(result.faces), minlength=len(result.V)) if result.faces else np.zeros(0)
+        irregular = int(np.sum((valence > 0) & (valence != 4)))
+        seconds = time.perf_counter() - start
+        out["directional_quads"] = float(np.mean(degrees == 4)) if len(degrees) else 0.0
+        self.report({'INFO'} if result.pure_quad else {'WARNING'},
+                    f"{result.message} {result.singularities} singularities, {irregular} irregular vertices, "
+                    f"{seconds:.1f} s.")
+        return {'FINISHED'}
+
+
 # ----------------------------------------------------------------------- scalars
 SCALARS = [
     ('INDEX', "Singularity Index", "Index of every vertex (per vertex)"),
@@ -590,6 +645,7 @@ classes = (
     DIRECTIONAL_OT_trace_streamlines,
     DIRECTIONAL_OT_show_scalar,
     DIRECTIONAL_OT_parameterize,
+    DIRECTIONAL_OT_quad_remesh,
     DIRECTIONAL_OT_import_field,
     DIRECTIONAL_OT_export_field,
 )

@@ -96,6 +96,19 @@ class VIEW3D_PT_directional_parameterize(_DirectionalPanel, bpy.types.Panel):
                                                        settings.uv_pack)
 
 
+class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):
+    bl_label = "Remesh"
+
+    def draw(self, context):
+        settings = context.scene.directional
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(settings, "remesh_faces")
+        layout.prop(settings, "remesh_curvature")
+        op = layout.operator("directional.quad_remesh", icon='MOD_REMESH')
+        op.target_faces, op.curvature_weight = settings.remesh_faces, settings.remesh_curvature
+
+
 classes = (VIEW3D_PT_directional_field, VIEW3D_PT_directional_singularities, VIEW3D_PT_directional_visualize,
-           VIEW3D_PT_directional_parameterize)
+           VIEW3D_PT_directional_parameterize, VIEW3D_PT_directional_remesh)
 register, unregister = bpy.utils.register_classes_factory(classes)

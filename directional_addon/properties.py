@@ -37,6 +37,10 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                                          description="Put every singularity on an integer grid point", default=False)
     uv_pack: BoolProperty(name="Packed Layer", description="Also add a layer packed into the unit square (xatlas)",
                           default=False)
+    remesh_faces: IntProperty(name="Target Faces", description="About how many quads to make",
+                              default=2000, min=8, max=1_000_000)
+    remesh_curvature: FloatProperty(name="Curvature", description="Soft alignment to principal curvature (0: off)",
+                                    default=0.0, min=0.0, max=100.0)
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
     streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",
