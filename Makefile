@@ -5,7 +5,8 @@
 #   make test       every test: the core on Python 3.11 (numpy 1.26, as in Blender 4.5) and 3.13
 #                   (numpy 2), then the extension inside Blender 4.5 LTS and Blender 5.3
 #   make extension  the extension zips, one per platform, into dist/
-#   make bench      the benchmarks
+#   make bench      the benchmarks of the core
+#   make bench-remesh  quad remeshers side by side (this project, QuadriFlow, Instant Meshes)
 
 # pyenv's interpreters are taken directly: its shims refuse versions that are not selected.
 find_python = $(or $(shell ls -d $$(pyenv root 2>/dev/null)/versions/$(1)*/bin/python$(1) 2>/dev/null | sort -V | tail -n 1),$(shell command -v python$(1)))
@@ -18,10 +19,11 @@ VENV313 := .venv/py313
 # so the extension's bundled wheels are what runs.
 BLENDER45 := .venv/blender45
 BLENDER53 := .venv/blender53
+BENCH := .venv/bench-remesh
 BL_SCRIPTS := $(BLENDER45)/lib/python3.11/site-packages/bpy/4.5/scripts
 SOURCES := manifest.toml tools/build_extension.py $(shell find core directional_addon -name '*.py')
 
-.PHONY: demo demo-core test test-core311 test-core313 test-blender45 test-blender53 extension bench clean
+.PHONY: demo demo-core test test-core311 test-core313 test-blender45 test-blender53 extension bench bench-remesh clean
 
 $(VENV311)/ready: requirements/core-py311.txt requirements/test.txt
 	rm -rf $(VENV311)
@@ -77,6 +79,15 @@ test-blender45: dist/.built $(BLENDER45)/ready
 
 test-blender53: dist/.built $(BLENDER53)/ready
 	$(BLENDER53)/bin/python -m pytest blender_tests -q
+
+$(BENCH)/ready: requirements/bench-remesh.txt
+	rm -rf $(BENCH)
+	$(PY311) -m venv $(BENCH)
+	$(BENCH)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements/bench-remesh.txt
+	touch $@
+
+bench-remesh: $(BENCH)/ready
+	$(BENCH)/bin/python bench/bench_remesh.py
 
 bench: $(VENV311)/ready
 	$(VENV311)/bin/python bench/bench_foundation.py

@@ -11,13 +11,16 @@ extension zip into a throwaway Blender user folder first:
 
 Steps: design a field (aligned to sharp edges and boundaries), mark its
 singularities, draw glyphs, trace streamlines, colour by curl, integrate a seamless UV
-layer, save a .blend, render preview images (Cycles, CPU: the field, and a checker
-texture through the seamless UVs) and print a summary with the time of every stage.
+layer, make a quad mesh, save a .blend, render preview images (Cycles, CPU: the field,
+a checker texture through the seamless UVs, the quad mesh) and print a summary with
+the time of every stage and the quad mesh's quality.
 Options: --subdivisions for Suzanne, --N, --samples, --resolution, --no-render.
 """
 
 import argparse
 import os
+
+import numpy as np
 import sys
 import tempfile
 import time
@@ -31,6 +34,7 @@ def parse_args():
     parser.add_argument("--object", help="mesh object to process (default: add Suzanne)")
     parser.add_argument("--subdivisions", type=int, default=2, help="subdivision levels of Suzanne")
     parser.add_argument("--N", type=int, default=4, help="directions per face")
+    parser.add_argument("--quads", type=int, default=2000, help="target faces of the quad mesh")
     parser.add_argument("--output", default="out/pipeline", help="folder for the .blend and images")
     parser.add_argument("--samples", type=int, default=16, help="Cycles samples of the previews")
     parser.add_argument("--resolution", type=int, nargs=2, default=(800, 600))
@@ -169,6 +173,8 @@ def main():
     stage("curl colours")
     operator("parameterize", ob, spacing=2.5)
     stage("seamless UV layer")
+    operator("quad_remesh", ob, target_faces=args.quads, use_modifiers=False)
+    stage("quad remesh")
 
     os.makedirs(args.output, exist_ok=True)
     blend = os.path.abspath(os.path.join(args.output, "directional_pipeline.blend"))
@@ -178,6 +184,7 @@ def main():
     images = []
     if not args.no_render:
         results = {o.get("directional_kind"): o for o in bpy.data.objects if o.get("directional_source") == ob.name}
+        results["quad_remesh"].hide_render = True
         results["glyphs"].data.materials.append(attribute_material("Directional Glyphs", "Color"))
         if results.get("singularities") is not None:
             results["singularities"].data.materials.append(attribute_material("Directional Markers", "Color"))
@@ -195,6 +202,18 @@ def main():
         path = os.path.abspath(os.path.join(args.output, "preview_uv.png"))
         render(path, args.samples)
         images.append(path)
+        # the quad mesh alone, with its wireframe
+        quads = results["quad_remesh"]
+        quads.hide_render = False
+        ob.hide_render = True
+        wire = quads.modifiers.new("Wireframe", 'WIREFRAME')
+        wire.thickness = 0.004
+        wire.use_replace = False
+        path = os.path.abspath(os.path.join(args.output, "preview_quads.png"))
+        render(path, args.samples)
+        images.append(path)
+        quads.modifiers.remove(wire)
+        ob.hide_render = False
         stage("render the previews")
 
     me = ob.data
@@ -203,6 +222,21 @@ def main():
     n_sing = len(markers[0].data.attributes["index"].data) if markers else 0
     print(f"\nDirectional pipeline on {ob.name}: {len(me.vertices)} vertices, {len(me.polygons)} polygons")
     print(f"  field: N = {me['directional_field']['N']}, {n_sing} singularities")
+    quads = [o for o in bpy.data.objects if o.get("directional_source") == ob.name
+             and o.get("directional_kind") == "quad_remesh"]
+    if quads:
+        core = sys.modules[MODULE + ".core"]
+        qme = quads[0].data
+        V = np.array([v.co[:] for v in qme.vertices])
+        faces = [np.array(p.vertices[:]) for p in qme.polygons]
+        me.calc_loop_triangles()
+        reference = core.TriMesh(np.array([v.co[:] for v in me.vertices]),
+                                 np.array([t.vertices[:] for t in me.loop_triangles]))
+        q = core.mesh_quality(V, faces, reference, samples=100_000)
+        print(f"  quad mesh: {q.n_faces} faces, {100 * q.quad_fraction:.1f}% quads, {q.irregular_vertices} irregular "
+              f"vertices, corner angles {q.mean_angle_deviation:.1f} deg off 90, min scaled Jacobian "
+              f"{q.min_scaled_jacobian:.2f}, Hausdorff {100 * q.hausdorff_symmetric:.2f}% of the diagonal, "
+              f"{q.flipped_faces} flipped, manifold {q.manifold}, genus {q.genus}")
     for name, seconds in stages:
         print(f"  {name:<28}{seconds:8.2f} s")
     print(f"  saved {blend}")

@@ -1,0 +1,135 @@
+"""Quad remeshers side by side, same target face count, same run: this project's
+quad_remesh, Blender's QuadriFlow (bpy.ops.object.quadriflow_remesh) and Instant
+Meshes (pyinstantmeshes, pure-quad mode). Every (mesh, method) runs in its own
+process so that its peak memory is its own. Prints one table per mesh.
+
+Usage (in an environment with bpy, scipy and pyinstantmeshes; `make bench-remesh`):
+    python bench/bench_remesh.py [target_faces]
+"""
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DATA = os.path.join(os.path.dirname(ROOT), "shared", "data")
+sys.path.insert(0, ROOT)
+
+MESHES = ["suzanne-2", "suzanne-3", "uv-sphere", "torus", "open-cylinder",
+          "bumpy.off", "decimated-knight.off", "rocker-arm1250.off", "spherers.obj", "torus.obj"]
+METHODS = ["directional", "quadriflow", "instant-meshes"]
+
+
+def blender_mesh(name):
+    """(V, F triangles) of a benchmark mesh, made in Blender or read from shared data."""
+    import bpy
+
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    if name.endswith((".off", ".obj")):
+        import core
+
+        pm = core.read_mesh(os.path.join(DATA, name))
+        mesh = bpy.data.meshes.new(name)
+        mesh.from_pydata([tuple(v) for v in pm.V], [], [list(map(int, f)) for f in pm.faces])
+        ob = bpy.data.objects.new(name, mesh)
+        bpy.context.scene.collection.objects.link(ob)
+    else:
+        if name.startswith("suzanne"):
+            bpy.ops.mesh.primitive_monkey_add()
+        elif name == "uv-sphere":
+            bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32)
+        elif name == "torus":
+            bpy.ops.mesh.primitive_torus_add(major_segments=64, minor_segments=24)
+        else:
+            bpy.ops.mesh.primitive_cylinder_add(vertices=64, depth=3, end_fill_type='NOTHING')
+        ob = bpy.context.active_object
+        levels = int(name.split("-")[1]) if name.startswith("suzanne") else (2 if name == "open-cylinder" else 0)
+        if levels:
+            mod = ob.modifiers.new("sub", 'SUBSURF')
+            mod.levels = levels
+            if name == "open-cylinder":
+                mod.subdivision_type = 'SIMPLE'
+            with bpy.context.temp_override(active_object=ob, object=ob):
+                bpy.ops.object.modifier_apply(modifier=mod.name)
+    with bpy.context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
+                                   selected_editable_objects=[ob]):
+        bpy.ops.object.mode_set(mode='EDIT')
+        bpy.ops.mesh.select_all(action='SELECT')
+        bpy.ops.mesh.quads_convert_to_tris()
+        bpy.ops.object.mode_set(mode='OBJECT')
+    me = ob.data
+    V = np.array([v.co[:] for v in me.vertices])
+    F = np.array([p.vertices[:] for p in me.polygons])
+    return ob, V, F
+
+
+def run_one(mesh_name, method, target):
+    import core
+
+    ob, V, F = blender_mesh(mesh_name)
+    reference = core.TriMesh(V, F)
+    t = time.perf_counter()
+    if method == "directional":
+        result = core.quad_remesh(reference, target)
+        out_V, out_F, note = result.V, result.faces, result.message
+    elif method == "quadriflow":
+        import bpy
+
+        with bpy.context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
+                                       selected_editable_objects=[ob]):
+            status = bpy.ops.object.quadriflow_remesh(mode='FACES', target_faces=target, seed=0)
+        me = ob.data
+        out_V = np.array([v.co[:] for v in me.vertices])
+        out_F = [np.array(p.vertices[:]) for p in me.polygons]
+        note = "" if status == {'FINISHED'} and len(out_F) != len(F) else "QuadriFlow did not run"
+    else:
+        import pyinstantmeshes
+
+        out_V, faces = pyinstantmeshes.remesh(V.astype(np.float32), F.astype(np.int32),
+                                              target_face_count=target, pure_quad=True, deterministic=True)
+        out_V = out_V.astype(np.float64)
+        out_F = [np.asarray(f) for f in faces]
+        note = ""
+    seconds = time.perf_counter() - t
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    q = core.mesh_quality(out_V, out_F, reference, samples=100_000)
+    return dict(mesh=mesh_name, method=method, seconds=seconds, peak_mb=peak, triangles=len(F), note=note,
+                **q.__dict__)
+
+
+def main(target):
+    print(f"\nQuad remeshers at {target} target faces (Hausdorff in % of the bounding-box diagonal; "
+          "peak memory of the whole process, Blender included)")
+    for mesh_name in MESHES:
+        rows = []
+        for method in METHODS:
+            proc = subprocess.run([sys.executable, __file__, "--one", mesh_name, method, str(target)],
+                                  capture_output=True, text=True)
+            line = [l for l in proc.stdout.splitlines() if l.startswith("{")]
+            rows.append(json.loads(line[-1]) if line else dict(method=method, error=proc.stderr[-300:]))
+        tri = next((r["triangles"] for r in rows if "triangles" in r), "?")
+        print(f"\n{mesh_name} ({tri} triangles)")
+        print(f"{'method':<16}{'time s':>8}{'peak MB':>9}{'faces':>7}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
+              f"{'minJ':>7}{'meanJ':>7}{'H1%':>7}{'H2%':>7}{'flip':>6}{'manif':>6}{'chi':>5}{'genus':>6}")
+        for r in rows:
+            if "error" in r:
+                print(f"{r['method']:<16}failed: {r['error'].strip().splitlines()[-1] if r['error'].strip() else '?'}")
+                continue
+            print(f"{r['method']:<16}{r['seconds']:>8.2f}{r['peak_mb']:>9.0f}{r['n_faces']:>7}"
+                  f"{100 * r['quad_fraction']:>8.1f}{r['irregular_vertices']:>7}{r['mean_angle_deviation']:>8.2f}"
+                  f"{r['min_scaled_jacobian']:>7.2f}{r['mean_scaled_jacobian']:>7.3f}"
+                  f"{100 * r['hausdorff_to_reference']:>7.2f}{100 * r['hausdorff_symmetric']:>7.2f}"
+                  f"{r['flipped_faces']:>6}{str(r['manifold'])[0]:>6}{r['euler_characteristic']:>5}{r['genus']:>6}"
+                  + (f"   {r['note']}" if r['note'] else ""))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "--one":
+        print(json.dumps(run_one(sys.argv[2], sys.argv[3], int(sys.argv[4]))))
+    else:
+        main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000)
