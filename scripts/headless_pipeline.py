@@ -206,9 +206,15 @@ def main():
         quads = results["quad_remesh"]
         quads.hide_render = False
         ob.hide_render = True
+        for name, rgb in (("Directional Quad Faces", (0.85, 0.85, 0.82, 1)), ("Directional Quad Wire", (0.05, 0.05, 0.1, 1))):
+            mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+            mat.use_nodes = True
+            mat.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = rgb
+            quads.data.materials.append(mat)
         wire = quads.modifiers.new("Wireframe", 'WIREFRAME')
-        wire.thickness = 0.004
+        wire.thickness = 0.006
         wire.use_replace = False
+        wire.material_offset = 1
         path = os.path.abspath(os.path.join(args.output, "preview_quads.png"))
         render(path, args.samples)
         images.append(path)
