@@ -90,15 +90,24 @@ def run_one(mesh_name, method, target):
     else:
         import pyinstantmeshes
 
-        out_V, faces = pyinstantmeshes.remesh(V.astype(np.float32), F.astype(np.int32),
-                                              target_face_count=target, pure_quad=True, deterministic=True)
+        # pure-quad mode subdivides every face once, so it is asked for a quarter of the target;
+        # the binding hands quads back as consecutive triangle pairs (a0 a1 a2), (d a0 a2)
+        out_V, tris = pyinstantmeshes.remesh(V.astype(np.float32), F.astype(np.int32),
+                                             target_face_count=max(1, target // 4), pure_quad=True,
+                                             deterministic=True)
         out_V = out_V.astype(np.float64)
-        out_F = [np.asarray(f) for f in faces]
+        tris = np.asarray(tris)
+        a, b = tris[0::2], tris[1::2]
+        if len(tris) % 2 == 0 and np.all((b[:, 1] == a[:, 0]) & (b[:, 2] == a[:, 2])):
+            out_F = [np.array([x[0], x[1], x[2], y[0]]) for x, y in zip(a, b)]
+        else:
+            out_F = [np.asarray(f) for f in tris]
         note = ""
     seconds = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     q = core.mesh_quality(out_V, out_F, reference, samples=100_000)
     return dict(mesh=mesh_name, method=method, seconds=seconds, peak_mb=peak, triangles=len(F), note=note,
+                reference_chi=reference.euler_characteristic,
                 **q.__dict__)
 
 
@@ -113,7 +122,8 @@ def main(target):
             line = [l for l in proc.stdout.splitlines() if l.startswith("{")]
             rows.append(json.loads(line[-1]) if line else dict(method=method, error=proc.stderr[-300:]))
         tri = next((r["triangles"] for r in rows if "triangles" in r), "?")
-        print(f"\n{mesh_name} ({tri} triangles)")
+        chi = next((r["reference_chi"] for r in rows if "reference_chi" in r), "?")
+        print(f"\n{mesh_name} ({tri} triangles, chi {chi})")
         print(f"{'method':<16}{'time s':>8}{'peak MB':>9}{'faces':>7}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
               f"{'minJ':>7}{'meanJ':>7}{'H1%':>7}{'H2%':>7}{'flip':>6}{'manif':>6}{'chi':>5}{'genus':>6}")
         for r in rows:
