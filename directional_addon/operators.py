@@ -14,6 +14,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from . import mesh_data, results
+from .properties import DESIGN_PROPERTIES
 
 
 def _core():
@@ -85,34 +86,7 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
                 "(trivial connections, Crane et al. 2010); see Prescribe Singularity")],
         default='POWER',
     )
-    N: IntProperty(name="N", description="Number of directions per face (4: a cross field)",
-                   default=4, min=1, max=12)
-    align_boundary: BoolProperty(name="Boundaries", description="Align to the mesh boundary", default=True)
-    align_sharp: BoolProperty(name="Marked Sharp", description="Align to edges marked sharp", default=True)
-    align_seams: BoolProperty(name="Marked Seams", description="Align to edges marked as UV seams", default=False)
-    align_selected: BoolProperty(name="Selected Edges", description="Align to the selected edges", default=False)
-    align_by_angle: BoolProperty(name="Sharp by Angle",
-                                 description="Align to edges whose faces meet at more than the sharp angle",
-                                 default=False)
-    sharp_angle: FloatProperty(name="Sharp Angle", description="Dihedral angle above which an edge is sharp",
-                               subtype='ANGLE', default=math.radians(45), min=0.0, max=math.pi)
-    constraint: EnumProperty(
-        name="Constraints",
-        description="How strictly the field follows the chosen edges",
-        items=[('HARD', "Exact", "The field follows the edges exactly"),
-               ('SOFT', "Soft", "The field trades alignment for smoothness")],
-        default='HARD',
-    )
-    alignment_weight: FloatProperty(name="Alignment Weight",
-                                    description="Weight of soft alignment against smoothness",
-                                    default=1.0, min=1e-4, max=1e4, soft_max=100.0)
-    align_curvature: BoolProperty(name="Principal Curvature",
-                                  description="Follow the principal curvature directions where the surface is "
-                                              "clearly curved more one way than the other (soft)",
-                                  default=False)
-    curvature_weight: FloatProperty(name="Curvature Weight",
-                                    description="Weight of curvature alignment against smoothness",
-                                    default=0.1, min=1e-4, max=1e4, soft_max=10.0)
+    __annotations__.update(DESIGN_PROPERTIES)  # the same settings as the sidebar's
 
     def run(self, context, core):
         ob = context.active_object

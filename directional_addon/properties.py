@@ -6,31 +6,37 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
 
-class DirectionalSettings(bpy.types.PropertyGroup):
-    N: IntProperty(name="N", description="Number of directions per face (4: a cross field)",
-                   default=4, min=1, max=12)
-    align_boundary: BoolProperty(name="Boundaries", description="Align to the mesh boundary", default=True)
-    align_sharp: BoolProperty(name="Marked Sharp", description="Align to edges marked sharp", default=True)
-    align_seams: BoolProperty(name="Marked Seams", description="Align to edges marked as UV seams", default=False)
-    align_selected: BoolProperty(name="Selected Edges", description="Align to the selected edges", default=False)
-    align_by_angle: BoolProperty(name="Sharp by Angle",
+# Field-design settings: shown in the panel and taken by directional.design_field.
+DESIGN_PROPERTIES = dict(
+    N=IntProperty(name="N", description="Number of directions per face (4: a cross field)",
+                   default=4, min=1, max=12),
+    align_boundary=BoolProperty(name="Boundaries", description="Align to the mesh boundary", default=True),
+    align_sharp=BoolProperty(name="Marked Sharp", description="Align to edges marked sharp", default=True),
+    align_seams=BoolProperty(name="Marked Seams", description="Align to edges marked as UV seams", default=False),
+    align_selected=BoolProperty(name="Selected Edges", description="Align to the selected edges", default=False),
+    align_by_angle=BoolProperty(name="Sharp by Angle",
                                  description="Align to edges whose faces meet at more than the sharp angle",
-                                 default=False)
-    sharp_angle: FloatProperty(name="Sharp Angle", description="Dihedral angle above which an edge is sharp",
-                               subtype='ANGLE', default=math.radians(45), min=0.0, max=math.pi)
-    constraint: EnumProperty(
+                                 default=False),
+    sharp_angle=FloatProperty(name="Sharp Angle", description="Dihedral angle above which an edge is sharp",
+                               subtype='ANGLE', default=math.radians(45), min=0.0, max=math.pi),
+    constraint=EnumProperty(
         name="Constraints", description="How strictly the field follows the chosen edges",
         items=[('HARD', "Exact", "The field follows the edges exactly"),
                ('SOFT', "Soft", "The field trades alignment for smoothness")],
-        default='HARD')
-    alignment_weight: FloatProperty(name="Alignment Weight", description="Weight of soft alignment against smoothness",
-                                    default=1.0, min=1e-4, max=1e4, soft_max=100.0)
-    align_curvature: BoolProperty(name="Principal Curvature",
-                                  description="Follow the principal curvature directions (soft)", default=False)
-    curvature_weight: FloatProperty(name="Curvature Weight", description="Weight of curvature alignment",
-                                    default=0.1, min=1e-4, max=1e4, soft_max=10.0)
+        default='HARD'),
+    alignment_weight=FloatProperty(name="Alignment Weight", description="Weight of soft alignment against smoothness",
+                                    default=1.0, min=1e-4, max=1e4, soft_max=100.0),
+    align_curvature=BoolProperty(name="Principal Curvature",
+                                  description="Follow the principal curvature directions (soft)", default=False),
+    curvature_weight=FloatProperty(name="Curvature Weight", description="Weight of curvature alignment",
+                                    default=0.1, min=1e-4, max=1e4, soft_max=10.0),
+)
+
+
+class DirectionalSettings(bpy.types.PropertyGroup):
     prescribed_index: IntProperty(name="Index", description="Index numerator of prescribed singularities (k/N)",
                                   default=1, min=-12, max=12)
+    __annotations__.update(DESIGN_PROPERTIES)
     uv_spacing: FloatProperty(name="Grid Spacing", description="Size of one UV unit, in mean edge lengths",
                               default=3.0, min=0.05, max=1000.0)
     uv_round_singularities: BoolProperty(name="Singularities on Grid Points",
@@ -47,9 +53,7 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                                   default=200, min=1, max=100000)
 
 
-DESIGN_SETTINGS = ("N", "align_boundary", "align_sharp", "align_seams", "align_selected",
-                   "align_by_angle", "sharp_angle", "constraint", "alignment_weight", "align_curvature",
-                   "curvature_weight")
+DESIGN_SETTINGS = tuple(DESIGN_PROPERTIES)
 
 
 def register():
