@@ -72,3 +72,20 @@ def test_exact_crossings_separate_nearly_coincident_isolines():
     # the two crossings differ by far less than double precision resolves around 0.5
     assert abs(float(a[1]) - float(b[1])) < 1e-14
     assert a[1] != b[1] or a[2] != b[2]
+
+
+@pytest.mark.parametrize("mesh_name", ["vase.off", "torus.obj"])
+@pytest.mark.parametrize("N", [3, 4, 6, 7, 11])
+def test_every_N_meshes_to_completion(mesh_name, N):
+    """The arrangement completes for every N (polygonal meshes for N = 7, 11); validity
+    of the result for N != 4 depends on the resolution and is not asserted."""
+    tb = core.FaceTangentBundle(load_mesh(mesh_name))
+    field = core.principal_matching(core.power_field(tb, N).to_raw())
+    reduction = core.triangular_symmetry(6) if N == 6 else None
+    res = core.seamless_integration(field, scale=6 / tb.mesh.bounding_box_diagonal, reduction=reduction)
+    qm = core.mesh_isolines(res, tb.mesh, field.sing_local_cycles)
+    assert len(qm.faces) > 10
+    assert qm.face_degrees.min() >= 3
+    # vertices are points of the input triangles they are recorded in
+    P = tb.mesh.V[tb.mesh.F[qm.vertex_face]]
+    np.testing.assert_allclose(np.einsum("ij,ijk->ik", qm.vertex_barycentric, P), qm.V, atol=1e-12)
