@@ -4,7 +4,7 @@ Meshes (pyinstantmeshes, pure-quad mode). Every (mesh, method) runs in its own
 process so that its peak memory is its own. Prints one table per mesh.
 
 Usage (in an environment with bpy, scipy and pyinstantmeshes; `make bench-remesh`):
-    python bench/bench_remesh.py [target_faces]
+    python bench/bench_remesh.py [target_faces [mesh ...]]
 """
 
 import json
@@ -56,8 +56,9 @@ def blender_mesh(name):
                 mod.subdivision_type = 'SIMPLE'
             with bpy.context.temp_override(active_object=ob, object=ob):
                 bpy.ops.object.modifier_apply(modifier=mod.name)
-    with bpy.context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
-                                   selected_editable_objects=[ob]):
+    bpy.context.view_layer.objects.active = ob
+    ob.select_set(True)
+    if any(len(p.vertices) != 3 for p in ob.data.polygons):
         bpy.ops.object.mode_set(mode='EDIT')
         bpy.ops.mesh.select_all(action='SELECT')
         bpy.ops.mesh.quads_convert_to_tris()
@@ -111,10 +112,10 @@ def run_one(mesh_name, method, target):
                 **q.__dict__)
 
 
-def main(target):
+def main(target, meshes=MESHES):
     print(f"\nQuad remeshers at {target} target faces (Hausdorff in % of the bounding-box diagonal; "
           "peak memory of the whole process, Blender included)")
-    for mesh_name in MESHES:
+    for mesh_name in meshes:
         rows = []
         for method in METHODS:
             proc = subprocess.run([sys.executable, __file__, "--one", mesh_name, method, str(target)],
@@ -142,4 +143,4 @@ if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--one":
         print(json.dumps(run_one(sys.argv[2], sys.argv[3], int(sys.argv[4]))))
     else:
-        main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000)
+        main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000, sys.argv[2:] or MESHES)
