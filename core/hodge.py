@@ -15,9 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
-
 from .errors import FieldError, UnsupportedError
+from .linear_solvers import factorize
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,8 +48,7 @@ def _solve_semidefinite(A, b):
     """A x = b for a symmetric positive semi-definite A and b in its range: a slightly
     shifted factorization plus iterative refinement converges to a solution."""
     shift = 1e-10 * max(abs(A.diagonal()).max(), 1e-300)
-    lu = spla.splu((A + shift * sp.identity(A.shape[0])).tocsc(), permc_spec="MMD_AT_PLUS_A",
-                   diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    lu = factorize(A + shift * sp.identity(A.shape[0]))
     x = lu.solve(b)
     scale = max(np.abs(b).max(), 1e-300)
     for _ in range(50):
