@@ -54,7 +54,8 @@ class SeamlessIntegration:
     translations : (k, n) float64      tau_e of every cut edge.
     integral : bool                    whether the translations were rounded to integers.
     energy : float                     fitting energy.
-    solves : int                       factorizations used (1 without rounding).
+    solves : int                       solves of the constrained system (1 without rounding;
+                                       all share one factorization).
     unrounded_singularities : int      singular values that could not be made integral
                                        together with the others (round_singularities).
     """
@@ -86,22 +87,78 @@ def _cyclic_shift(N, m):
     return P
 
 
-def _kkt_solve(A, C, b, d, reg):
-    """min x^T A x / 2 - b^T x subject to C x = d, through the quasi-definite system
-    [[A, C^T], [C, -reg I]] with iterative refinement: exact for consistent, even
-    redundant, constraints."""
-    n, m = A.shape[0], C.shape[0]
-    K = sp.bmat([[A, C.T], [C, -reg * sp.identity(m)]], format="csc")
-    lu = spla.splu(K, permc_spec="COLAMD")
-    rhs = np.r_[b, d]
-    true = sp.bmat([[A, C.T], [C, None]], format="csr")
-    z = lu.solve(rhs)
-    for _ in range(20):
-        r = rhs - true @ z
-        if np.abs(r).max() <= 1e-13 * max(1.0, np.abs(rhs).max()):
-            break
-        z = z + lu.solve(r)
-    return z[:n]
+class _ConstrainedSolver:
+    """min x^T A x / 2 - b^T x subject to C x = d and to fixed values of chosen variables.
+
+    The base system K = [[A, C^T, E^T], [C, -reg I, 0], [E, 0, -reg I]] (E: variables fixed
+    when it was factorized) is quasi-definite. Variables fixed later enter through a dense
+    Schur complement over the columns K^-1 e_j, computed once per variable; past
+    ``max_pending`` of them the base is factorized again with all of them. Iterative
+    refinement against the unregularised system makes the result exact for consistent,
+    even redundant, constraints.
+    """
+
+    def __init__(self, A, C, b, d, reg, max_pending=300):
+        self.A, self.C, self.b, self.d, self.reg = A, C, b, d, reg
+        self.n = A.shape[0]
+        self.max_pending = max_pending
+        self._factor([], [])
+
+    def _factor(self, cols, vals):
+        n = self.n
+        E = sp.csr_matrix((np.ones(len(cols)), (np.arange(len(cols)), cols)), shape=(len(cols), n))
+        Cb = sp.vstack([self.C, E], format="csr")
+        self.m = Cb.shape[0]
+        K = sp.bmat([[self.A, Cb.T], [Cb, -self.reg * sp.identity(self.m)]], format="csc")
+        self._lu = spla.splu(K, permc_spec="COLAMD")
+        self._true = sp.bmat([[self.A, Cb.T], [Cb, None]], format="csr")
+        self._rhs = np.r_[self.b, self.d, np.asarray(vals, dtype=float)]
+        self._base = list(cols)
+        self._columns = {}
+
+    def _column_block(self, cols):
+        missing = [j for j in cols if j not in self._columns]
+        if missing:
+            E = np.zeros((self.n + self.m, len(missing)))
+            E[missing, np.arange(len(missing))] = 1.0
+            W = self._lu.solve(E)
+            for i, j in enumerate(missing):
+                self._columns[j] = W[:, i]
+        return np.stack([self._columns[j] for j in cols], axis=1) if cols else np.zeros((self.n + self.m, 0))
+
+    def solve(self, fixed_cols=(), fixed_vals=()):
+        fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)
+        nb = len(self._base)
+        if fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self.max_pending:
+            self._factor(fixed_cols, fixed_vals)
+            nb = len(self._base)
+        else:
+            self._rhs[self.n + self.m - nb:] = fixed_vals[:nb]
+        cols = fixed_cols[nb:]
+        vals = np.asarray(fixed_vals[nb:], dtype=float)
+        W = self._column_block(cols)
+        k = len(cols)
+        S = W[cols, :] + self.reg * np.eye(k) if k else None
+
+        def apply(r1, r2):
+            z0 = self._lu.solve(r1)
+            if not k:
+                return z0, np.zeros(0)
+            mu = np.linalg.solve(S, z0[cols] - r2)
+            return z0 - W @ mu, mu
+
+        z, mu = apply(self._rhs, vals)
+        scale = max(1.0, np.abs(self._rhs).max(), np.abs(vals).max(initial=0))
+        for _ in range(30):
+            r1 = self._rhs - self._true @ z
+            if k:
+                r1[cols] -= mu
+            r2 = vals - z[cols] if k else np.zeros(0)
+            if max(np.abs(r1).max(), np.abs(r2).max(initial=0)) <= 1e-13 * scale:
+                break
+            dz, dmu = apply(r1, r2)
+            z, mu = z + dz, mu + dmu
+        return z[: self.n]
 
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
@@ -217,16 +274,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     reg = 1e-10 * max(abs(A.diagonal()).max(), 1.0)
 
     fixed_cols, fixed_vals = [], []
+    system = _ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
 
     def solve():
-        if fixed_cols:
-            extra = sp.csr_matrix((np.ones(len(fixed_cols)), (np.arange(len(fixed_cols)), fixed_cols)),
-                                  shape=(len(fixed_cols), n_vars))
-            C = sp.vstack([base_C, extra], format="csr")
-            d = np.r_[np.zeros(base_C.shape[0]), fixed_vals]
-        else:
-            C, d = base_C, np.zeros(base_C.shape[0])
-        return _kkt_solve(A_full, C, b_full, d, reg)
+        return system.solve(fixed_cols, fixed_vals)
 
     x = solve()
     solves = 1
