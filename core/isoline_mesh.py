@@ -14,6 +14,7 @@ where isolines of different families cross (and where isolines meet the boundary
 from dataclasses import dataclass
 from fractions import Fraction
 from functools import cmp_to_key
+from math import gcd
 
 import numpy as np
 
@@ -310,9 +311,10 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
         out = {}
         for (u, v) in edges:
             out.setdefault(u, []).append(v)
+        fcoord = {p: (float(x), float(y)) for p, (x, y) in coord.items()}
         for u, nbrs in out.items():
-            o = coord[u]
-            nbrs.sort(key=cmp_to_key(lambda a, b: _angle_cmp(o, coord[a], coord[b])))
+            o, fo = coord[u], fcoord[u]
+            nbrs.sort(key=cmp_to_key(lambda a, b: _angle_cmp(o, coord[a], coord[b], fo, fcoord[a], fcoord[b])))
         used = set()
         for (u, v) in edges:
             if (u, v) in used:
@@ -343,23 +345,46 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
     return _assemble(cells, piece_owner, iso_pieces, mesh, point_xyz, point_face, point_bary)
 
 
-def _angle_cmp(o, a, b):
-    """Order directions o->a and o->b counter-clockwise from the positive x axis, exactly."""
-    da = (a[0] - o[0], a[1] - o[1])
-    db = (b[0] - o[0], b[1] - o[1])
-    ha = 0 if (da[1] > 0 or (da[1] == 0 and da[0] > 0)) else 1
-    hb = 0 if (db[1] > 0 or (db[1] == 0 and db[0] > 0)) else 1
+_FILTER = 1e-12  # far above the rounding error of float products of coordinates in [0, 1]
+
+
+def _half(dx, dy):
+    return 0 if (dy > 0 or (dy == 0 and dx > 0)) else 1
+
+
+def _angle_cmp(o, a, b, fo, fa, fb):
+    """Order directions o->a and o->b counter-clockwise from the positive x axis, exactly.
+
+    A filtered predicate: the float copies (fo, fa, fb) decide where their values are far
+    from the decision boundary; otherwise the exact rationals (o, a, b) decide."""
+    fdy_a, fdy_b = fa[1] - fo[1], fb[1] - fo[1]
+    if abs(fdy_a) > _FILTER and abs(fdy_b) > _FILTER:
+        ha, hb = int(fdy_a < 0), int(fdy_b < 0)
+    else:
+        ha = _half(a[0] - o[0], a[1] - o[1])
+        hb = _half(b[0] - o[0], b[1] - o[1])
     if ha != hb:
         return ha - hb
-    c = da[0] * db[1] - da[1] * db[0]
+    approx = (fa[0] - fo[0]) * fdy_b - fdy_a * (fb[0] - fo[0])
+    if approx > _FILTER:
+        return -1
+    if approx < -_FILTER:
+        return 1
+    c = (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
     return -1 if c > 0 else (1 if c < 0 else 0)
 
 
 def _crossing(g1, c1, g2, c2):
-    """Barycentric point where g1 = c1 and g2 = c2 (linear in the triangle), or None."""
+    """Barycentric point where g1 = c1 and g2 = c2 (linear in the triangle), or None.
+
+    Solved by Cramer's rule in integers: the rows are scaled to a common denominator."""
     # b0 + b1 + b2 = 1; sum b_k g1_k = c1; sum b_k g2_k = c2
-    m = [[Fraction(1), Fraction(1), Fraction(1)], list(g1), list(g2)]
-    rhs = [Fraction(1), c1, c2]
+    d1 = _lcm_denominators(g1)
+    d2 = _lcm_denominators(g2)
+    r1 = [int(x * d1) for x in g1]
+    r2 = [int(x * d2) for x in g2]
+    m = [[1, 1, 1], r1, r2]
+    rhs = [1, int(c1 * d1), int(c2 * d2)]
     det = _det3(m)
     if det == 0:
         return None
@@ -368,8 +393,16 @@ def _crossing(g1, c1, g2, c2):
         mk = [row[:] for row in m]
         for r in range(3):
             mk[r][k] = rhs[r]
-        out.append(_det3(mk) / det)
+        out.append(Fraction(_det3(mk), det))
     return tuple(out)
+
+
+def _lcm_denominators(values):
+    d = 1
+    for x in values:
+        q = x.denominator
+        d = d * q // gcd(d, q)
+    return d
 
 
 def _det3(m):
