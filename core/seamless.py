@@ -131,9 +131,18 @@ class _ConstrainedSolver:
         nb = len(self._base)
         if fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self.max_pending:
             self._factor(fixed_cols, fixed_vals)
-            nb = len(self._base)
         else:
             self._rhs[self.n + self.m - nb:] = fixed_vals[:nb]
+        z, converged = self._refined(fixed_cols, fixed_vals)
+        if not converged and len(fixed_cols) > len(self._base):
+            # redundant pending constraints make the small Schur system near-singular:
+            # take them all into the factorized base instead
+            self._factor(fixed_cols, fixed_vals)
+            z, _ = self._refined(fixed_cols, fixed_vals)
+        return z
+
+    def _refined(self, fixed_cols, fixed_vals):
+        nb = len(self._base)
         cols = fixed_cols[nb:]
         vals = np.asarray(fixed_vals[nb:], dtype=float)
         W = self._column_block(cols)
@@ -149,16 +158,18 @@ class _ConstrainedSolver:
 
         z, mu = apply(self._rhs, vals)
         scale = max(1.0, np.abs(self._rhs).max(), np.abs(vals).max(initial=0))
+        converged = False
         for _ in range(30):
             r1 = self._rhs - self._true @ z
             if k:
                 r1[cols] -= mu
             r2 = vals - z[cols] if k else np.zeros(0)
             if max(np.abs(r1).max(), np.abs(r2).max(initial=0)) <= 1e-13 * scale:
+                converged = True
                 break
             dz, dmu = apply(r1, r2)
             z, mu = z + dz, mu + dmu
-        return z[: self.n]
+        return z[: self.n], converged
 
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
@@ -291,8 +302,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         stages.append(n_f_vars + np.arange(k_cut * n))
         unroundable = []
         for candidates in stages:
-            skip = np.zeros(candidates.size, dtype=bool)
+            start_state = (len(fixed_cols), x.copy())
             greedy = rounding == "greedy"
+            restarted = False
+            skip = np.zeros(candidates.size, dtype=bool)
             while True:
                 distance = np.abs(x[candidates] - np.rint(x[candidates]))
                 open_ = np.flatnonzero((distance > 1e-10) & ~skip)
@@ -309,7 +322,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                     continue
                 # these roundings contradict earlier ones: undo, retry one by one, then try the
                 # other neighbouring integer (a seam path between two singularities couples the
-                # parity of their values), or give up on it
+                # parity of their values)
                 del fixed_cols[-take.size:], fixed_vals[-take.size:]
                 if take.size > 1:
                     greedy = True
@@ -324,6 +337,14 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                     x = trial
                     continue
                 del fixed_cols[-1:], fixed_vals[-1:]
+                if rounding == "batch" and not restarted:
+                    # an earlier batch, consistent by itself, left this value fractional: redo
+                    # the whole stage one variable at a time
+                    restarted, greedy = True, True
+                    del fixed_cols[start_state[0]:], fixed_vals[start_state[0]:]
+                    x = start_state[1].copy()
+                    skip[:] = False
+                    continue
                 skip[take] = True
                 unroundable.extend(candidates[take].tolist())
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
