@@ -61,7 +61,7 @@ def line_families(reduction):
 
 
 def _exact_values(integration, mesh, singular_vertices, resolution):
-    """Exact rational function values (n Fractions) for every cut vertex."""
+    """Exact rational function values (n Fractions) for every cut vertex, indexable by cut vertex."""
     cut = integration.cut
     n = integration.functions.shape[1]
     U = integration.reduction
@@ -86,7 +86,7 @@ def _exact_values(integration, mesh, singular_vertices, resolution):
             wg = cut.F[g_face, list(mesh.F[g_face]).index(p)]
             if wf == wg:
                 continue
-            Ainv = np.rint(np.linalg.inv(A)).astype(np.int64)
+            Ainv = Q  # the inverse of A = Q^-1
             links.setdefault(wf, []).append((wg, A, t))
             links.setdefault(wg, []).append((wf, Ainv, -(Ainv @ t)))
     scale = 1 << resolution
@@ -112,10 +112,23 @@ def _exact_values(integration, mesh, singular_vertices, resolution):
                            int(cut.to_original[w]) in singular)
         for y, (R, t) in transform.items():
             values[y] = [sum(int(R[i, j]) * root[j] for j in range(n)) + int(t[i]) for i in range(n)]
-    for w in range(len(cut.V)):
-        if values[w] is None:
-            values[w] = [Fraction(int(round(x * scale)), scale) for x in integration.functions[w]]
-    return values
+    return _LazyValues(values, integration.functions, scale)
+
+
+class _LazyValues:
+    """Exact values per cut vertex: the linked ones computed above, the rest snapped to
+    ``1 / scale`` when first asked for (most vertices only touch triangles without isolines)."""
+
+    def __init__(self, linked, floats, scale):
+        self._values = linked
+        self._snapped = np.rint(floats * scale).astype(np.int64)
+        self._scale = scale
+
+    def __getitem__(self, w):
+        v = self._values[w]
+        if v is None:
+            v = self._values[w] = [Fraction(int(x), self._scale) for x in self._snapped[w]]
+        return v
 
 
 def _root_value(floats, transform, closing, n, scale, singular):
@@ -180,7 +193,6 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
     cut = integration.cut
     F, Fo = cut.F, mesh.F
     EV = mesh.EV
-    nV = len(mesh.V)
     edge_of = {(min(a, b), max(a, b)): e for e, (a, b) in enumerate(EV)}
 
     keys = {}            # canonical key -> output point id
