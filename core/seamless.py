@@ -172,6 +172,67 @@ class _ConstrainedSolver:
         return z[: self.n], converged
 
 
+def _round_to_integers(system, x, stages, rounding):
+    """Fix variables to integers, stage by stage, re-solving after every choice.
+
+    stages : list of (k,) int64 candidate variable ids. Candidates nearest an integer go
+    first (one per solve for "greedy", a quarter of the open ones for "batch"). A choice
+    that contradicts earlier ones is undone and retried one by one, then with the other
+    neighbouring integer (a seam path between two singularities couples the parity of
+    their values). In the last stage (the translations, which must all become integers)
+    a batch stage that still meets a contradiction is redone greedily, since an earlier
+    batch, consistent by itself, can leave a later value fractional; in earlier stages the
+    value is left fractional (a singularity off the grid).
+    Returns the solution, the number of solves and the candidates left fractional.
+    """
+    fixed_cols, fixed_vals = [], []
+    solves = 0
+
+    def try_fix(cols, vals):
+        nonlocal x, solves
+        fixed_cols.extend(cols)
+        fixed_vals.extend(vals)
+        trial = system.solve(fixed_cols, fixed_vals)
+        solves += 1
+        if np.abs(trial[fixed_cols] - np.asarray(fixed_vals)).max() < 1e-8:
+            x = trial
+            return True
+        del fixed_cols[-len(cols):], fixed_vals[-len(cols):]
+        return False
+
+    unroundable = []
+    for stage, candidates in enumerate(stages):
+        last = stage == len(stages) - 1
+        start = (len(fixed_cols), x.copy())
+        greedy, restarted = rounding == "greedy", False
+        skip = np.zeros(candidates.size, dtype=bool)
+        while True:
+            distance = np.abs(x[candidates] - np.rint(x[candidates]))
+            open_ = np.flatnonzero((distance > 1e-10) & ~skip)
+            if open_.size == 0:
+                break
+            order = open_[np.argsort(distance[open_], kind="stable")]
+            take = order[:1] if greedy else order[: max(1, open_.size // 4)]
+            if try_fix(candidates[take].tolist(), np.rint(x[candidates[take]]).tolist()):
+                continue
+            if take.size > 1:
+                greedy = True
+                continue
+            value = x[candidates[take[0]]]
+            other = np.rint(value) + (1.0 if value > np.rint(value) else -1.0)
+            if try_fix([int(candidates[take[0]])], [float(other)]):
+                continue
+            if last and rounding == "batch" and not restarted:
+                restarted, greedy = True, True
+                del fixed_cols[start[0]:], fixed_vals[start[0]:]
+                x = start[1].copy()
+                skip[:] = False
+                continue
+            skip[take] = True
+            unroundable.extend(candidates[take].tolist())
+    return x, solves, unroundable
+
+
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
                          rounding="batch", groups=None):
     """Integrate a face-based N-field into seamless functions on its cut mesh.
@@ -284,14 +345,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     b_full = np.r_[b, np.zeros(k_cut * n)]
     reg = 1e-10 * max(abs(A.diagonal()).max(), 1.0)
 
-    fixed_cols, fixed_vals = [], []
     system = _ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
-
-    def solve():
-        return system.solve(fixed_cols, fixed_vals)
-
-    x = solve()
+    x = system.solve()
     solves = 1
+    unroundable = []
     if integral:
         # Singular values first: (I - Q) f = tau makes them half-integral for some integer
         # translations, so rounding them last could contradict the rounded translations.
@@ -300,53 +357,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
             stages.append((singular[:, None] * n + np.arange(n)).ravel())
         stages.append(n_f_vars + np.arange(k_cut * n))
-        unroundable = []
-        for candidates in stages:
-            start_state = (len(fixed_cols), x.copy())
-            greedy = rounding == "greedy"
-            restarted = False
-            skip = np.zeros(candidates.size, dtype=bool)
-            while True:
-                distance = np.abs(x[candidates] - np.rint(x[candidates]))
-                open_ = np.flatnonzero((distance > 1e-10) & ~skip)
-                if open_.size == 0:
-                    break
-                order = open_[np.argsort(distance[open_], kind="stable")]
-                take = order[:1] if greedy else order[: max(1, open_.size // 4)]
-                fixed_cols.extend(candidates[take].tolist())
-                fixed_vals.extend(np.rint(x[candidates[take]]).tolist())
-                trial = solve()
-                solves += 1
-                if np.abs(trial[fixed_cols] - np.asarray(fixed_vals)).max() < 1e-8:
-                    x = trial
-                    continue
-                # these roundings contradict earlier ones: undo, retry one by one, then try the
-                # other neighbouring integer (a seam path between two singularities couples the
-                # parity of their values)
-                del fixed_cols[-take.size:], fixed_vals[-take.size:]
-                if take.size > 1:
-                    greedy = True
-                    continue
-                value = x[candidates[take[0]]]
-                other = np.rint(value) + (1.0 if value > np.rint(value) else -1.0)
-                fixed_cols.append(int(candidates[take[0]]))
-                fixed_vals.append(float(other))
-                trial = solve()
-                solves += 1
-                if np.abs(trial[fixed_cols] - np.asarray(fixed_vals)).max() < 1e-8:
-                    x = trial
-                    continue
-                del fixed_cols[-1:], fixed_vals[-1:]
-                if rounding == "batch" and not restarted:
-                    # an earlier batch, consistent by itself, left this value fractional: redo
-                    # the whole stage one variable at a time
-                    restarted, greedy = True, True
-                    del fixed_cols[start_state[0]:], fixed_vals[start_state[0]:]
-                    x = start_state[1].copy()
-                    skip[:] = False
-                    continue
-                skip[take] = True
-                unroundable.extend(candidates[take].tolist())
+        x, extra, unroundable = _round_to_integers(system, x, stages, rounding)
+        solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
     f = x[:n_f_vars].reshape(nVc, n)
