@@ -6,9 +6,11 @@ extension and standalone in scripts and tests. Array conventions are stated in
 :mod:`.trimesh` and :mod:`.tangent_bundle`.
 """
 
-from .alignment import dihedral_angles, edge_constraints, sharp_edges
+from .alignment import dihedral_angles, edge_constraints, sharp_edges, stroke_constraints
 from .combing import CutMesh, combing, cut_mesh_with_field_singularities, cut_mesh_with_singularities
-from .curvature import PrincipalCurvature, principal_curvature
+from .conjugate import ConjugateField, closest_conjugate_pair, conjugacy_error, conjugate_field
+from .curl_reduction import CurlReducer, CurlReduction, polycurl, reduce_curl
+from .curvature import PrincipalCurvature, principal_curvature, shape_operator
 from .errors import (
     DegenerateFaceError,
     DirectionalError,
@@ -21,6 +23,7 @@ from .errors import (
     UnsupportedError,
 )
 from .field import CartesianField
+from .frame_field import FrameField, frame_field
 from .field_io import (
     read_dmat,
     read_matching,
@@ -47,6 +50,8 @@ from .index_prescription import (
 )
 from .isoline_mesh import IsolineMesh, line_families, mesh_isolines
 from .mesh_io import PolygonMesh, read_mesh, write_mesh
+from .miq import MixedIntegerField, mixed_integer_field, rosy_smoothness
+from .polyvector import PolyVectorSolver, polyvector_field
 from .polygon_groups import PolygonGroups, polygon_groups
 from .power_field import (
     PowerFieldSolver,
@@ -67,6 +72,7 @@ from .representations import (
 from .sampling import poisson_disk_select, sample_poisson_disk, sample_uniform
 from .seamless import SeamlessIntegration, seamless_integration, sign_symmetry, triangular_symmetry
 from .streamlines import Streamlines, trace_streamlines
+from .symmetry import MirrorSymmetry, mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle, TangentBundle
 from .trimesh import TriMesh
 from .vertex_bundle import VertexTangentBundle

@@ -1,6 +1,7 @@
 """Alignment sources: mesh edges turned into per-face constraint directions."""
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .errors import FieldError
 
@@ -53,3 +54,73 @@ def edge_constraints(mesh, edges):
     faces, owner = faces[order], owner[order]
     first = np.r_[True, faces[1:] != faces[:-1]]
     return faces[first], vec[owner[first]] / length[owner[first], None]
+
+
+def stroke_constraints(mesh, strokes, max_distance=None, spacing=None):
+    """Per-face constraint directions from polylines drawn on or near the surface.
+
+    Every stroke segment is sampled every ``spacing`` (default half the mean edge
+    length); a sample takes the face whose barycenter is nearest, and the segment's
+    direction projected into that face's plane. A face reached by several samples gets
+    their line average (directions and their opposites count the same).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    strokes : sequence of (m_i, 3) float arrays, the polylines' points (m_i >= 2).
+    max_distance : float, optional
+        Samples farther than this from the nearest barycenter are ignored (default: 5% of
+        the bounding-box diagonal).
+
+    Returns
+    -------
+    faces : (k,) int64, distinct; directions : (k, 3) float64, unit.
+
+    Raises FieldError when no stroke has a segment near the surface.
+    """
+    edge_len = np.linalg.norm(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], axis=1).mean()
+    spacing = 0.5 * edge_len if spacing is None else float(spacing)
+    max_distance = 0.05 * mesh.bounding_box_diagonal if max_distance is None else float(max_distance)
+    points, directions = [], []
+    for stroke in strokes:
+        P = np.asarray(stroke, dtype=np.float64).reshape(-1, 3)
+        if len(P) < 2 or not np.all(np.isfinite(P)):
+            continue
+        seg = P[1:] - P[:-1]
+        length = np.linalg.norm(seg, axis=1)
+        keep = length > 0
+        seg, start, length = seg[keep], P[:-1][keep], length[keep]
+        count = np.maximum(1, np.ceil(length / spacing).astype(np.int64))
+        owner = np.repeat(np.arange(len(seg)), count)
+        t = (np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count) + 0.5) / count[owner]
+        points.append(start[owner] + t[:, None] * seg[owner])
+        directions.append(seg[owner] / length[owner, None])
+    if not points:
+        raise FieldError("No stroke has two distinct points to take a direction from.")
+    points, directions = np.concatenate(points), np.concatenate(directions)
+    distance, face = cKDTree(mesh.barycenters).query(points)
+    near = distance <= max_distance
+    if not np.any(near):
+        raise FieldError("No stroke passes near the surface: draw the guide strokes on the mesh.")
+    face, directions = face[near], directions[near]
+    normal = mesh.face_normals[face]
+    tangent = directions - np.einsum("ij,ij->i", directions, normal)[:, None] * normal
+    length = np.linalg.norm(tangent, axis=1)
+    ok = length > 1e-6
+    face, tangent = face[ok], tangent[ok] / length[ok, None]
+    if face.size == 0:
+        raise FieldError("The strokes run along the surface normals; they give no tangent direction.")
+    # line average per face: doubled angles in a face basis
+    bx = mesh.V[mesh.F[face, 1]] - mesh.V[mesh.F[face, 0]]
+    bx /= np.linalg.norm(bx, axis=1, keepdims=True)
+    by = np.cross(mesh.face_normals[face], bx)
+    z = np.einsum("ij,ij->i", tangent, bx) + 1j * np.einsum("ij,ij->i", tangent, by)
+    faces, inverse = np.unique(face, return_inverse=True)
+    total = np.bincount(inverse, weights=(z ** 2).real) + 1j * np.bincount(inverse, weights=(z ** 2).imag)
+    first = np.zeros(faces.size, dtype=np.int64)
+    first[inverse[::-1]] = np.arange(face.size)[::-1]
+    magnitude = np.abs(total)
+    # where crossing samples cancel, the first sample decides
+    half = np.where(magnitude > 1e-9, np.sqrt(total / np.maximum(magnitude, 1e-300)), z[first])
+    fx, fy = bx[first], by[first]
+    return faces, half.real[:, None] * fx + half.imag[:, None] * fy

@@ -24,12 +24,11 @@ class PrincipalCurvature:
     confidence: np.ndarray
 
 
-def principal_curvature(bundle):
-    """Principal curvatures of every face of a face bundle.
+def shape_operator(bundle):
+    """(nF, 2, 2) float64 symmetric shape operator of every face, in the face basis.
 
-    The shape operator S (symmetric 2x2 in the face basis) is the least-squares fit of
-    ``S e_k = n_(k+1) - n_k`` over the face's three edges e_k, with n the area-weighted
-    vertex normals (Rusinkiewicz 2004). Its eigenvalues are the principal curvatures.
+    S is the least-squares fit of ``S e_k = n_(k+1) - n_k`` over the face's three edges
+    e_k, with n the area-weighted vertex normals (Rusinkiewicz 2004).
     """
     mesh = bundle.mesh
     V, F = mesh.V, mesh.F
@@ -48,7 +47,14 @@ def principal_curvature(bundle):
     AtA = np.einsum("fij,fik->fjk", A, A)
     Atb = np.einsum("fij,fi->fj", A, rhs)
     sxx, sxy, syy = np.linalg.solve(AtA, Atb[..., None])[..., 0].T
-    S = np.stack([np.stack([sxx, sxy], -1), np.stack([sxy, syy], -1)], -2)
+    return np.stack([np.stack([sxx, sxy], -1), np.stack([sxy, syy], -1)], -2)
+
+
+def principal_curvature(bundle):
+    """Principal curvatures of every face of a face bundle: the eigenvalues and
+    eigenvectors of :func:`shape_operator`."""
+    nF = bundle.n_spaces
+    S = shape_operator(bundle)
     values, vectors = np.linalg.eigh(S)
     bigger = np.abs(values[:, 1]) >= np.abs(values[:, 0])
     i_max = np.where(bigger, 1, 0)

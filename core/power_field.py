@@ -44,16 +44,17 @@ def rayleigh_quotient(bundle, power, N):
 
 
 def _smallest_eigenvector(L, masses):
-    """Eigenvector of the smallest eigenvalue of L y = lambda M y, normalised to
-    sum(masses |y|^2) = sum(masses)."""
+    """Eigenvector of the smallest eigenvalue of L y = lambda M y (L complex Hermitian or
+    real symmetric, M = diag(masses)), normalised to sum(masses |y|^2) = sum(masses)."""
     n = L.shape[0]
+    dtype = np.complex128 if np.iscomplexobj(L.data) else np.float64
     if n == 1 or L.nnz == 0:
-        return np.ones(n, dtype=np.complex128)
+        return np.ones(n, dtype=dtype)
     M = sp.diags(masses).tocsc()
     shift = 1e-8 * abs(L.diagonal()).mean() / masses.mean()
     lu = factorize(L + shift * M)
-    op = spla.LinearOperator(L.shape, matvec=lu.solve, dtype=np.complex128)
-    start = np.ones(n, dtype=np.complex128)
+    op = spla.LinearOperator(L.shape, matvec=lu.solve, dtype=dtype)
+    start = np.ones(n, dtype=dtype)
     _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start)
     y = vec[:, 0]
     return y * np.sqrt(masses.sum() / np.real(np.vdot(y, masses * y)))
