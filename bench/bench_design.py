@@ -6,15 +6,18 @@ Usage: python bench/bench_design.py [max_faces]
 """
 
 import os
+import resource
 import sys
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import core  # noqa: E402
 from bench_foundation import DATA, midpoint_subdivide  # noqa: E402
 from core.linear_solvers import factorize  # noqa: E402
+from core.polyvector import _interleave  # noqa: E402
 
 
 def timed(fn):
@@ -38,13 +41,29 @@ def main(max_faces=1_100_000):
             spaces = rng.choice(tb.n_spaces, 20, replace=False)
             hard, _ = timed(lambda: core.power_field(tb, 4, spaces, np.exp(1j * rng.uniform(0, 6, 20))))
             free, _ = timed(lambda: core.power_field(tb, 4))
-            rows.append((len(F), floor, hard, free))
+            # PolyVector (N = 4, sign-symmetric: coefficients of degree 4 and 2 per face)
+            pv_floor, _ = timed(lambda: factorize(_interleave([L, core.connection_laplacian(tb, 2)], tb.n_spaces)))
+            pv, _ = timed(lambda: core.polyvector_field(tb, 4, spaces, np.exp(1j * rng.uniform(0, 6, 20))))
+            # index prescription: eight +1/4 singularities (the knight is a sphere), and
+            # the factorization of H W^-1 H^T it needs
+            solver = core.IndexPrescriptionSolver(tb, 4)
+            vertices = rng.choice(len(V), 8, replace=False)
+            ip, _ = timed(lambda: core.index_prescription(tb, 4, vertices, np.ones(8, dtype=int)))
+            rows_kept = np.setdiff1d(np.arange(tb.n_cycles), solver._dependent)
+            Hr = tb.cycles.tocsr()[rows_kept]
+            ip_floor, _ = timed(lambda: factorize(Hr @ sp.diags(solver._w_inv) @ Hr.T))
+            rows.append((len(F), floor, hard, free, pv_floor, pv, ip_floor, ip))
         V, F, dummy = midpoint_subdivide(V, F, dummy)
-    print("\nField design on decimated-knight subdivided (face bundle, N = 4)")
-    print(f"{'faces':>10}{'1 factorization':>17}{'power (20 hard)':>17}{'ratio':>7}{'power (optimal)':>17}{'ratio':>7}")
-    for n, floor, hard, free in rows:
-        print(f"{n:>10,}{floor:>16.3f}s{hard:>16.3f}s{hard / floor:>7.2f}{free:>16.3f}s{free / floor:>7.2f}")
-    print("targets (issue 3): power field within 2x of one factorization")
+    print("\nField design on decimated-knight subdivided (face bundle, N = 4); ratio = time / floor")
+    print(f"{'faces':>10}{'floor':>9}{'power 20 hard':>15}{'ratio':>7}{'power optimal':>15}{'ratio':>7}"
+          f"{'PV floor':>10}{'PolyVector':>12}{'ratio':>7}{'IP floor':>10}{'index presc.':>14}{'ratio':>7}")
+    for n, floor, hard, free, pv_floor, pv, ip_floor, ip in rows:
+        print(f"{n:>10,}{floor:>8.3f}s{hard:>14.3f}s{hard / floor:>7.2f}{free:>14.3f}s{free / floor:>7.2f}"
+              f"{pv_floor:>9.3f}s{pv:>11.3f}s{pv / pv_floor:>7.2f}{ip_floor:>9.3f}s{ip:>13.3f}s{ip / ip_floor:>7.2f}")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2
+    print(f"peak RSS {peak:.2f} GB")
+    print("targets (issue 3): power field and index prescription within 2x of their floor, "
+          "PolyVector within 3x; memory under 4 GB at 1M faces")
 
 
 if __name__ == "__main__":

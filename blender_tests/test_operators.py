@@ -1,3 +1,4 @@
+import math
 import os
 import sys
 
@@ -305,3 +306,140 @@ def test_quad_remesh_makes_a_new_quad_object(core):
     # again: replaces its own result
     assert run(bpy.ops.directional.quad_remesh, ob, target_faces=300) == {'FINISHED'}
     assert len(_results(ob, "quad_remesh")) == 1
+
+
+def _stored_field(ob, core):
+    """The stored field of ob, expanded to its triangles (core mesh, bundle, field)."""
+    V, T, P = arrays(ob)
+    mesh = core.TriMesh(V, T)
+    bundle = core.FaceTangentBundle(mesh)
+    N = int(ob.data["directional_field"]["N"])
+    vectors = np.stack([[a.vector[:] for a in ob.data.attributes[f"directional_field_{k}"].data]
+                        for k in range(N)], 1)
+    groups = core.polygon_groups(bundle, P)
+    return mesh, bundle, core.CartesianField.from_raw(bundle, groups.expand(bundle.to_intrinsic(groups.reference,
+                                                                                                 vectors)))
+
+
+@pytest.mark.parametrize("method", ["POLYVECTOR", "CURL_REDUCED", "CONJUGATE", "FRAME", "MIQ"])
+@pytest.mark.parametrize("mesh_name", ["suzanne", "torus"])
+def test_every_design_method(method, mesh_name, core):
+    ob = _make(mesh_name, core)
+    before = geometry_snapshot(ob)
+    kwargs = dict(method=method, N=4, iterations=10, align_by_angle=True, sharp_angle=math.radians(40))
+    if method == "FRAME":
+        kwargs["align_curvature"] = True
+    assert run(bpy.ops.directional.design_field, ob, **kwargs) == {'FINISHED'}
+    mesh, bundle, field = _stored_field(ob, core)
+    matched = core.principal_matching(field)
+    assert matched.sing_indices.sum() + matched.boundary_indices.sum() == 4 * mesh.euler_characteristic
+    assert geometry_snapshot(ob) == before
+    assert run(bpy.ops.directional.show_singularities, ob) == {'FINISHED'}
+
+
+def test_curl_reduced_field_is_more_integrable_than_the_power_field(core):
+    ob = _bumpy(core)  # triangles: the stored field is exactly the computed one
+    settings = dict(N=4, align_by_angle=True, sharp_angle=math.radians(30), constraint='HARD')
+    assert run(bpy.ops.directional.design_field, ob, method='POWER', **settings) == {'FINISHED'}
+    power = core.polycurl(_stored_field(ob, core)[2]).max()
+    assert run(bpy.ops.directional.design_field, ob, method='CURL_REDUCED', iterations=50, **settings) == {'FINISHED'}
+    reduced = core.polycurl(_stored_field(ob, core)[2]).max()
+    assert reduced < power / 100
+    # the second design replaced the first one's attributes, not added to them
+    names = sorted(a.name for a in ob.data.attributes if a.name.startswith("directional_field"))
+    assert names == [f"directional_field_{k}" for k in range(4)]
+    assert ob.data["directional_field"]["method"] == "Integrable (Curl-Reduced)"
+
+
+def test_mirror_symmetric_design_on_suzanne(core):
+    ob = _suzanne()
+    assert run(bpy.ops.directional.design_field, ob, method='POWER', N=4, symmetry='X',
+               align_by_angle=True, sharp_angle=math.radians(50)) == {'FINISHED'}
+    mesh, bundle, field = _stored_field(ob, core)
+    V, T, P = arrays(ob)
+    groups = core.polygon_groups(bundle, P)
+    symmetry = core.mirror_symmetry(bundle, [0, 0, 0], [1, 0, 0], groups=groups)
+    unit = core.CartesianField.from_raw(bundle, field.raw / np.abs(field.raw)).extrinsic()[groups.reference]
+    reflected = symmetry.reflect_vectors(unit)
+    target = unit[symmetry.mirror]
+    error = np.linalg.norm(reflected[:, :, None, :] - target[:, None, :, :], axis=-1).min(axis=2)
+    # Suzanne's triangulation is not symmetric and its quads are not planar: close, not exact
+    assert np.median(error) < 1e-2 and np.percentile(error, 95) < 0.1
+    # a plane the monkey is not symmetric about
+    with pytest.raises(RuntimeError, match="not mirror-symmetric"):
+        run(bpy.ops.directional.design_field, ob, method='POWER', N=4, symmetry='Y')
+    with pytest.raises(RuntimeError, match="Power Field method"):
+        run(bpy.ops.directional.design_field, ob, method='MIQ', N=4, symmetry='X')
+
+
+def _stroke_object(name, points):
+    """A grease-pencil (v3) object with one stroke through the given points."""
+    collection = bpy.data.grease_pencils_v3 if hasattr(bpy.data, "grease_pencils_v3") else bpy.data.grease_pencils
+    data = collection.new(name)
+    layer = data.layers.new("guides")
+    drawing = layer.frames.new(bpy.context.scene.frame_current).drawing
+    drawing.add_strokes([len(points)])
+    drawing.attributes["position"].data.foreach_set("vector", np.asarray(points, np.float32).ravel())
+    ob = bpy.data.objects.new(name, data)
+    bpy.context.scene.collection.objects.link(ob)
+    return ob
+
+
+def test_guide_strokes_align_the_field(core):
+    ob = _torus()
+    t = np.linspace(0.2, 2.0, 80)
+    # the torus's outer equator (major radius 1, minor 0.25): a stroke along it
+    stroke = np.stack([1.25 * np.cos(t), 1.25 * np.sin(t), np.zeros_like(t)], 1)
+    guide = _stroke_object("guide", stroke)
+    assert run(bpy.ops.directional.design_field, ob, method='POWER', N=4, align_strokes=True, guide_object="guide",
+               align_boundary=False, align_sharp=False) == {'FINISHED'}
+    mesh, bundle, field = _stored_field(ob, core)
+    c = mesh.barycenters
+    near = (np.abs(c[:, 2]) < 0.05) & (np.hypot(c[:, 0], c[:, 1]) > 1.2)
+    angle = np.arctan2(c[:, 1], c[:, 0])
+    near &= (angle > 0.3) & (angle < 1.9)
+    tangent = np.stack([-np.sin(angle), np.cos(angle), np.zeros_like(angle)], 1)[near]
+    vectors = field.extrinsic()[near]
+    vectors /= np.linalg.norm(vectors, axis=2, keepdims=True)
+    assert near.sum() > 5
+    assert np.abs(np.einsum("fkj,fj->fk", vectors, tangent)).max(axis=1).min() > 0.97
+    with pytest.raises(RuntimeError, match="not a grease-pencil object"):
+        run(bpy.ops.directional.design_field, ob, align_strokes=True, guide_object=ob.name)
+    # the same stroke as an annotation of the scene (the legacy type in 4.5, Annotation in 5.x)
+    bpy.data.objects.remove(guide)
+    ob.data.attributes.remove(ob.data.attributes["directional_field_0"])
+    if not _annotation_stroke(stroke):
+        return  # Blender 4.5's legacy annotation frames cannot make strokes from Python
+    assert run(bpy.ops.directional.design_field, ob, method='POWER', N=4, align_strokes=True, guide_object="",
+               align_boundary=False, align_sharp=False) == {'FINISHED'}
+    vectors = _stored_field(ob, core)[2].extrinsic()[near]
+    vectors /= np.linalg.norm(vectors, axis=2, keepdims=True)
+    assert np.abs(np.einsum("fkj,fj->fk", vectors, tangent)).max(axis=1).min() > 0.97
+
+
+def _annotation_stroke(points):
+    """An annotation stroke of the scene through the points; False where this Blender's
+    Python API cannot create one."""
+    scene = bpy.context.scene
+    if hasattr(bpy.data, "annotations"):
+        data = bpy.data.annotations.new("notes")
+        scene.annotation = data
+    else:
+        data = bpy.data.grease_pencils.new("notes")
+        scene.grease_pencil = data
+    frame = data.layers.new("notes").frames.new(scene.frame_current)
+    if not hasattr(frame.strokes, "new"):
+        return False
+    stroke = frame.strokes.new()
+    stroke.points.add(len(points))
+    stroke.points.foreach_set("co", np.asarray(points, np.float32).ravel())
+    return True
+
+
+def test_design_methods_refuse_bad_settings(core):
+    ob = _torus()
+    with pytest.raises(RuntimeError, match="set N to 4"):
+        run(bpy.ops.directional.design_field, ob, method='CONJUGATE', N=3)
+    with pytest.raises(RuntimeError, match="No strokes"):
+        run(bpy.ops.directional.design_field, ob, align_strokes=True, guide_object="")
+    assert "directional_field" not in ob.data

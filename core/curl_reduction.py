@@ -28,7 +28,7 @@ import scipy.sparse as sp
 from .errors import FieldError
 from .field import CartesianField
 from .linear_solvers import factorize
-from .matching import curl_matching
+from .matching import curl_matching, principal_matching
 from .representations import raw_to_polyvector
 
 
@@ -79,14 +79,18 @@ class CurlReducer:
     Parameters
     ----------
     field : CartesianField on a face bundle, counter-clockwise and non-degenerate.
-    hard_spaces : (h,) int64, faces whose vectors are kept fixed.
+    hard_spaces : (h,) int64, constrained faces.
+    hard_vectors : (h,) complex or (h, 3) float, optional
+        Directions of the constraints: in its face, the vector closest to the direction
+        is put on it and kept there (with its length), and the other vectors move.
+        Without them, the constrained faces keep all their vectors as they are.
     smoothness : float, initial smoothness weight; multiplied by ``decay`` every step.
     proximity : float, weight of staying near the previous iterate.
     sign_symmetric : bool, default True for even N: vectors ``k`` and ``k + N/2`` stay
         opposite, and only the first N/2 are unknowns.
     """
 
-    def __init__(self, field, hard_spaces=(), smoothness=1e-2, decay=0.9, proximity=1e-2,
+    def __init__(self, field, hard_spaces=(), hard_vectors=None, smoothness=1e-2, decay=0.9, proximity=1e-2,
                  sign_symmetric=None):
         bundle = field.bundle
         if not bundle.has_cochain_complex:
@@ -111,9 +115,37 @@ class CurlReducer:
         bad = ~_is_ccw(raw, 0.0, 0.0)
         if np.any(bad):
             raise FieldError(f"{bad.sum()} faces do not have their vectors in counter-clockwise order.")
-        self.fixed = np.zeros(bundle.n_spaces, dtype=bool)
-        self.fixed[np.asarray(hard_spaces, dtype=np.int64).ravel()] = True
+        spaces = np.asarray(hard_spaces, dtype=np.int64).ravel()
+        kept = np.zeros((bundle.n_spaces, H), dtype=bool)
+        if hard_vectors is None:
+            kept[spaces] = True
+        else:
+            d = np.asarray(hard_vectors)
+            d = bundle.to_intrinsic(spaces, d) if d.ndim == 2 else d.astype(np.complex128).ravel()
+            if d.shape != spaces.shape or np.any(d == 0):
+                raise FieldError("Give one non-zero direction per constrained face.")
+            d = d / np.abs(d)
+            u = raw[spaces, :H]
+            cos = (u * np.conj(d)[:, None]).real / np.abs(u)
+            k = np.argmax(np.abs(cos), axis=1)
+            rows = np.arange(spaces.size)
+            # the vector nearest the constraint is put exactly on it and kept
+            self.raw[spaces, k] = np.sign(cos[rows, k]) * d * np.abs(u[rows, k])
+            if sign_symmetric:
+                self.raw[spaces, k + H] = -self.raw[spaces, k]
+            kept[spaces, k] = True
+        self.kept = kept.ravel()
+        self._reduction = self._reduction_matrix(self.kept)
         self._key, self._lu = None, None
+
+    def _reduction_matrix(self, kept):
+        """(2 n H, n_unknowns) sparse map from the unknowns to the coordinates of the
+        vectors that move (two per vector); ``kept`` (n H,) bool marks those that stay."""
+        moving = np.flatnonzero(~kept)
+        rows = np.r_[2 * moving, 2 * moving + 1]
+        cols = np.r_[2 * np.arange(moving.size), 2 * np.arange(moving.size) + 1]
+        return sp.coo_matrix((np.ones(rows.size), (rows, cols)),
+                             shape=(2 * kept.size, 2 * moving.size)).tocsr()
 
     def _field(self):
         return CartesianField.from_raw(self.bundle, self.raw)
@@ -154,25 +186,24 @@ class CurlReducer:
     def step(self):
         """One reduction step; returns the new max PolyCurl."""
         bundle, H = self.bundle, self.H
-        matching = curl_matching(self._field()).matching
+        matching = principal_matching(self._field()).matching
         key = (matching.tobytes(), self.smoothness)
         if key != self._key:
             curl, smooth = self._system(matching)
+            P = self._reduction
+            A = (curl.T @ curl + self.smoothness * (smooth.T @ smooth)).tocsr()
             mass = np.repeat(bundle.masses / bundle.masses.mean(), 2 * H)
-            A = (curl.T @ curl + self.smoothness * (smooth.T @ smooth)).tocsc()
-            free = np.flatnonzero(~np.repeat(self.fixed, 2 * H))
-            fixed = np.flatnonzero(np.repeat(self.fixed, 2 * H))
-            self._mass, self._free, self._fixed_ids = mass, free, fixed
-            self._coupling = A[free][:, fixed]
-            self._lu = factorize(A[free][:, free] + sp.diags(self.proximity * mass[free]))
+            self._reduced_mass = P.multiply(P).T @ mass  # P^T M P is diagonal
+            self._A, self._mass = A, mass
+            self._lu = factorize((P.T @ A @ P + sp.diags(self.proximity * self._reduced_mass)).tocsc())
             self._key = key
+        P = self._reduction
         x = np.empty(2 * bundle.n_spaces * H)
         half = self.raw[:, :H].ravel()
         x[0::2], x[1::2] = half.real, half.imag
-        free, fixed = self._free, self._fixed_ids
-        rhs = self.proximity * self._mass[free] * x[free] - self._coupling @ x[fixed]
-        new = x.copy()
-        new[free] = self._lu.solve(rhs)
+        fixed_part = np.where(np.repeat(self.kept, 2), x, 0.0)
+        rhs = self.proximity * (P.T @ (self._mass * x)) - P.T @ (self._A @ fixed_part)
+        new = P @ self._lu.solve(rhs) + fixed_part
         proposal = (new[0::2] + 1j * new[1::2]).reshape(-1, H)
         self.raw = self._accept(proposal)
         self.smoothness *= self.decay
@@ -193,24 +224,26 @@ class CurlReducer:
             if todo.size == 0:
                 break
             step[todo] *= 0.5
-        result[self.fixed] = old[self.fixed]
-        # rescale the free faces so that the mean squared length stays as it started
-        masses = self.bundle.masses
-        energy = masses * np.sum(np.abs(result) ** 2, axis=1)
-        target = self._rms ** 2 * self.N * masses.sum() - energy[self.fixed].sum()
-        free_energy = energy[~self.fixed].sum()
-        if target > 0 and free_energy > 0:
-            result[~self.fixed] *= np.sqrt(target / free_energy)
+        kept = self.kept.reshape(-1, self.H)
+        if self.sign_symmetric:
+            kept = np.concatenate([kept, kept], axis=1)
+        result[kept] = old[kept]
+        # rescale the moving vectors so that the mean squared length stays as it started
+        energy = self.bundle.masses[:, None] * np.abs(result) ** 2
+        target = self._rms ** 2 * self.N * self.bundle.masses.sum() - energy[kept].sum()
+        moving_energy = energy[~kept].sum()
+        if target > 0 and moving_energy > 0:
+            result[~kept] *= np.sqrt(target / moving_energy)
         return result
 
 
-def reduce_curl(field, iterations=50, hard_spaces=(), **options):
+def reduce_curl(field, iterations=50, hard_spaces=(), hard_vectors=None, **options):
     """Reduce the curl of a face-bundle field for ``iterations`` steps.
 
     ``options`` are those of :class:`CurlReducer`. Returns :class:`CurlReduction`; its
     field keeps every face's vectors in counter-clockwise order.
     """
-    reducer = CurlReducer(field, hard_spaces, **options)
+    reducer = CurlReducer(field, hard_spaces, hard_vectors, **options)
     history = [float(polycurl(reducer._field()).max())]
     for _ in range(int(iterations)):
         history.append(reducer.step())

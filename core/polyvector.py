@@ -80,6 +80,10 @@ class PolyVectorSolver:
         Roots in pairs ``+-v`` (even N only).
     proximity : float
         Weight of ``sum_f m_f |a_f - t_f|^2`` for the targets t given to :meth:`solve`.
+    groups : PolygonGroups, optional
+        Triangles of one polygon share one PolyVector (related by parallel transport):
+        the unknowns are per polygon, as in :class:`PowerFieldSolver`. A polygon keeps
+        the first K distinct hard constraints of its triangles.
 
     Components of the mesh without any constraint (and no proximity) get the globally
     optimal N-RoSy of :func:`power_field` (``P = z^N - y``).
@@ -87,7 +91,7 @@ class PolyVectorSolver:
 
     def __init__(self, bundle, N, hard_spaces=(), hard_vectors=None, soft_spaces=(), soft_vectors=None,
                  soft_weights=None, smoothness=1.0, rosy=0.0, alignment=1.0, sign_symmetric=None,
-                 proximity=0.0):
+                 proximity=0.0, groups=None):
         N = int(N)
         if N < 1:
             raise FieldError(f"N must be at least 1, got {N}.")
@@ -102,13 +106,24 @@ class PolyVectorSolver:
         hs, hv, _ = _normalize_constraints(bundle, hard_spaces, hard_vectors, None, "Hard constraint")
         ss, sv, sw = _normalize_constraints(bundle, soft_spaces, soft_vectors, soft_weights, "Soft constraint")
         self.k, degrees = coefficient_degrees(N, self.sign_symmetric)
-        K, n = self.k.size, bundle.n_spaces
-        self.K = K
+        self.K, self.groups = K, groups = self.k.size, groups
+        blocks = [connection_laplacian(bundle, int(d)) for d in degrees]
+        unit_masses, component = bundle.masses, bundle.space_component
+        if groups is not None:
+            # unknowns per polygon, in its reference triangle's basis
+            tp, tau = groups.triangle_polygon, groups.transport
+            hs, hv = self._distinct_per_polygon(tp[hs], np.conj(tau[hs]) * hv)
+            ss, sv = tp[ss], np.conj(tau[ss]) * sv
+            blocks = [(E.conj().T @ L @ E).tocsr() for L, E in
+                      ((L, groups.expansion(int(d))) for L, d in zip(blocks, degrees))]
+            unit_masses = np.bincount(tp, weights=bundle.masses, minlength=groups.n_polygons)
+            component = component[groups.reference]
+        n = len(unit_masses)
+        self._n_units = n
 
         # Energy a^H A a - 2 Re(a^H b) on the flattened coefficients a[f * K + j].
-        blocks = [connection_laplacian(bundle, int(d)) for d in degrees]
         A = smoothness * _interleave(blocks, n)
-        masses = np.repeat(bundle.masses / bundle.masses.mean(), K)
+        masses = np.repeat(unit_masses / unit_masses.mean(), K)
         rosy_diag = np.tile((self.k > 0).astype(np.float64), n) * masses
         A = A + sp.diags(rosy * rosy_diag + self.proximity * masses)
         b = np.zeros(n * K, dtype=np.complex128)
@@ -123,16 +138,16 @@ class PolyVectorSolver:
         particular, Z_blocks, n_params = self._hard_reduction(hs, hv, n)
         constrained = np.zeros(n, dtype=bool)
         constrained[np.r_[hs, ss]] = True
-        active = np.zeros(max(bundle.space_component.max() + 1, 1), dtype=bool)
-        active[bundle.space_component[constrained]] = True
+        active = np.zeros(max(component.max() + 1, 1), dtype=bool)
+        active[component[constrained]] = True
         if self.proximity > 0:
             active[:] = True
-        in_active = active[np.maximum(bundle.space_component, 0)] & (bundle.space_component >= 0)
+        in_active = active[np.maximum(component, 0)] & (component >= 0)
         self._free_optimal = []
         for c in np.flatnonzero(~active):
-            ids = np.flatnonzero(bundle.space_component == c)
-            L = connection_laplacian(bundle, N)[ids][:, ids].tocsc()
-            self._free_optimal.append((ids, _smallest_eigenvector(L, bundle.masses[ids])))
+            ids = np.flatnonzero(component == c)
+            L = blocks[0][ids][:, ids].tocsc()  # k = 0: the degree-N coefficient
+            self._free_optimal.append((ids, _smallest_eigenvector(L, unit_masses[ids])))
 
         # P maps the unknowns x (free spaces: K coefficients; hard-constrained ones: their
         # null-space parameters) to the coefficients of the active components.
@@ -158,6 +173,30 @@ class PolyVectorSolver:
         self._P, self._particular = P, particular
         self._A, self._b = A, b
         self._lu = factorize((P.conj().T @ A @ P).tocsc()) if self._n_x else None
+
+    def _distinct_per_polygon(self, units, vectors, tolerance=np.radians(5)):
+        """Hard constraints of a polygon's triangles without near-repeats (the same edge
+        direction seen from two triangles of a non-planar polygon: within ``tolerance``,
+        up to sign under sign symmetry), and at most K per polygon (the first ones)."""
+        power = 2 if self.sign_symmetric else 1
+        order = np.argsort(units, kind="stable")
+        units, vectors = units[order], vectors[order]
+        rank = np.arange(units.size) - np.searchsorted(units, units)
+        direction = (vectors / np.abs(vectors)) ** power
+        kept_dirs = np.zeros((units.max() + 1 if units.size else 0, self.K), dtype=np.complex128)
+        kept_count = np.zeros(len(kept_dirs), dtype=np.int64)
+        keep = np.zeros(units.size, dtype=bool)
+        for r in range(int(rank.max()) + 1 if units.size else 0):
+            ids = np.flatnonzero(rank == r)
+            u = units[ids]
+            gap = np.abs(np.angle(kept_dirs[u] * np.conj(direction[ids, None]))) / power
+            used = np.arange(self.K)[None, :] < kept_count[u, None]
+            near = np.any(used & (gap < tolerance), axis=1)
+            take = ids[~near & (kept_count[u] < self.K)]
+            keep[take] = True
+            kept_dirs[units[take], kept_count[units[take]]] = direction[take]
+            kept_count[units[take]] += 1
+        return units[keep], vectors[keep]
 
     def _hard_reduction(self, spaces, vectors, n):
         """Particular solution (n K,) and null-space bases of the hard constraints."""
@@ -206,14 +245,16 @@ class PolyVectorSolver:
         of kind "polyvector"), needed when ``proximity > 0``.
         Returns a CartesianField of kind "polyvector".
         """
-        n, K, N = self.bundle.n_spaces, self.K, self.N
+        n, K, N = self._n_units, self.K, self.N
         b = self._b
         if self.proximity > 0:
             if target is None:
                 raise FieldError("A proximity target is needed (the solver was built with proximity > 0).")
             t = np.asarray(target, dtype=np.complex128)
-            if t.shape != (n, N):
-                raise FieldError(f"The target needs shape {(n, N)}, got {t.shape}.")
+            if t.shape != (self.bundle.n_spaces, N):
+                raise FieldError(f"The target needs shape {(self.bundle.n_spaces, N)}, got {t.shape}.")
+            if self.groups is not None:
+                t = t[self.groups.reference]
             b = b + self.proximity * self._masses * t[:, self.k].ravel()
         a = self._particular.copy()
         if self._lu is not None:
@@ -224,6 +265,9 @@ class PolyVectorSolver:
         for ids, y in self._free_optimal:
             coeffs[ids] = 0
             coeffs[ids, 0] = -y
+        if self.groups is not None:
+            tau = self.groups.transport[:, None] ** (N - np.arange(N))[None, :]
+            coeffs = tau * coeffs[self.groups.triangle_polygon]
         return CartesianField(self.bundle, N, "polyvector", coeffs)
 
 
@@ -249,7 +293,8 @@ def _root_rows(vectors, spaces, k, n):
 
 
 def polyvector_field(bundle, N, hard_spaces=(), hard_vectors=None, soft_spaces=(), soft_vectors=None,
-                     soft_weights=None, smoothness=1.0, rosy=0.0, alignment=1.0, sign_symmetric=None):
+                     soft_weights=None, smoothness=1.0, rosy=0.0, alignment=1.0, sign_symmetric=None,
+                     groups=None):
     """Smoothest N-PolyVector field under hard and soft root constraints.
 
     Parameters are those of :class:`PolyVectorSolver` (without proximity). Returns a
@@ -257,4 +302,4 @@ def polyvector_field(bundle, N, hard_spaces=(), hard_vectors=None, soft_spaces=(
     vectors are roots exactly (up to the solve's round-off).
     """
     return PolyVectorSolver(bundle, N, hard_spaces, hard_vectors, soft_spaces, soft_vectors, soft_weights,
-                            smoothness, rosy, alignment, sign_symmetric).solve()
+                            smoothness, rosy, alignment, sign_symmetric, groups=groups).solve()

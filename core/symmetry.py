@@ -122,7 +122,8 @@ def symmetric_power_field(bundle, N, symmetry, spaces=(), vectors=None):
     symmetry : MirrorSymmetry from :func:`mirror_symmetry` (with the same groups).
     spaces, vectors : hard constraints as in :func:`power_field`; their mirror images are
         implied. A constraint on a unit that is its own mirror must itself be symmetric
-        (along or across the plane), and two constraints on mirror units must agree.
+        (along or across the plane). Where a unit and its mirror image are both
+        constrained, the constraint of the one with the smaller index is kept.
 
     Returns a power CartesianField on the triangles. Without constraints each symmetric
     component gets its globally optimal symmetric field (smallest eigenvector).
@@ -195,27 +196,29 @@ def symmetric_power_field(bundle, N, symmetry, spaces=(), vectors=None):
             raise FieldError("Give one finite, non-zero constraint vector per constrained space.")
         target = (vectors / np.abs(vectors)) ** N * phase_of_space[spaces]
         u = unit_of_space[spaces]
-        # express every target at its representative
-        at_rep = np.where(u == rep[u], target, np.conj(target) * beta[rep[u]])
-        for k in range(spaces.size):
-            r, value = rep[u[k]], at_rep[k]
-            cc = col[r]
-            if is_self[r]:
-                along = value * np.conj(np.exp(0.5j * np.angle(beta[r])))
-                if abs(along.imag) > 1e-6:
-                    raise FieldError(
-                        f"The constraint on element {spaces[k]} lies on the mirror plane but is not "
-                        "mirror-symmetric: it must run along or across the plane."
-                    )
-                entries, given = [cc], [along.real]
-            else:
-                entries, given = [cc, cc + 1], [value.real, value.imag]
-            for e, v in zip(entries, given):
-                if known[e] and abs(x[e] - v) > 1e-6:
-                    raise FieldError(
-                        f"The constraints on element {spaces[k]} and on its mirror image disagree."
-                    )
-                x[e], known[e] = v, True
+        _, first = np.unique(u, return_index=True)  # a polygon takes its first constraint
+        first = np.sort(first)
+        spaces, target, u = spaces[first], target[first], u[first]
+        r = rep[u]
+        # every target seen from its representative, then the mean over a mirror pair
+        at_rep = np.where(u == r, target, np.conj(target) * beta[r])
+        line = np.exp(0.5j * np.angle(beta[r]))
+        along = at_rep * np.conj(line)
+        off_plane = is_self[r] & (np.abs(along.imag) > 1e-3)
+        if np.any(off_plane):
+            raise FieldError(
+                f"The constraint on element {spaces[off_plane][0]} lies on the mirror plane but is not "
+                "mirror-symmetric: it must run along or across the plane."
+            )
+        # where a unit and its mirror are both constrained, the representative's own wins
+        order = np.lexsort((u != r, r))
+        reps_used, first = np.unique(r[order], return_index=True)
+        mean = at_rep[order][first]
+        selfish = is_self[reps_used]
+        cc = col[reps_used]
+        value = np.where(selfish, (mean * np.conj(np.exp(0.5j * np.angle(beta[reps_used])))).real, mean.real)
+        x[cc], known[cc] = value, True
+        x[cc[~selfish] + 1], known[cc[~selfish] + 1] = mean.imag[~selfish], True
 
     # components of the reduced problem
     n_comp, label = connected_components(Q, directed=False)

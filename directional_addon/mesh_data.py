@@ -137,8 +137,9 @@ def store_field(mesh, vectors, triangle_polygon, method):
 
 
 def clear_field(mesh):
-    for attr in [a for a in mesh.attributes if a.name.startswith(FIELD_PREFIX)]:
-        mesh.attributes.remove(mesh.attributes[attr.name])
+    # names first: removing an attribute invalidates Python references to the others
+    for name in [a.name for a in mesh.attributes if a.name.startswith(FIELD_PREFIX)]:
+        mesh.attributes.remove(mesh.attributes[name])
     if FIELD_PROPERTY in mesh:
         del mesh[FIELD_PROPERTY]
 

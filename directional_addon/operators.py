@@ -14,7 +14,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from . import mesh_data, results
-from .properties import DESIGN_PROPERTIES
+from .properties import DESIGN_METHODS, DESIGN_PROPERTIES
 
 
 def _core():
@@ -70,29 +70,54 @@ def _mean_edge_length(mesh):
 
 
 # --------------------------------------------------------------------- design
+def guide_strokes(context, source, guide_object):
+    """Polylines of guide strokes, in the source object's local coordinates: the points of
+    every stroke of a grease-pencil object (v3, all layers, current frame) or, without
+    one, of the scene's annotations. Returns a list of (m, 3) float arrays."""
+    to_local = np.array(source.matrix_world.inverted(), dtype=np.float64)
+    strokes = []
+    if guide_object:
+        ob = bpy.data.objects.get(guide_object)
+        if ob is None or ob.type not in {'GREASEPENCIL', 'GPENCIL'}:
+            raise mesh_data.BlenderMeshError(f"'{guide_object}' is not a grease-pencil object.")
+        matrix = to_local @ np.array(ob.matrix_world, dtype=np.float64)
+        for layer in ob.data.layers:
+            frame = layer.current_frame() if hasattr(layer, "current_frame") else None
+            frames = [frame] if frame is not None else list(layer.frames)
+            for fr in frames:
+                drawing = getattr(fr, "drawing", None)
+                if drawing is None:
+                    continue
+                for stroke in drawing.strokes:
+                    strokes.append(np.array([tuple(p.position) for p in stroke.points], dtype=np.float64))
+    else:
+        # the scene's annotations: Scene.grease_pencil in 4.5, Scene.annotation in 5.x
+        scene = context.scene
+        annotations = scene.annotation if hasattr(scene, "annotation") else getattr(scene, "grease_pencil", None)
+        matrix = to_local
+        if annotations is not None:
+            for layer in annotations.layers:
+                for fr in layer.frames:
+                    for stroke in fr.strokes:
+                        strokes.append(np.array([tuple(p.co) for p in stroke.points], dtype=np.float64))
+    strokes = [s for s in strokes if len(s) >= 2]
+    if not strokes:
+        where = f"the grease-pencil object '{guide_object}'" if guide_object else "the scene's annotations"
+        raise mesh_data.BlenderMeshError(f"No strokes found in {where}: draw guide strokes on the mesh first.")
+    return [s @ matrix[:3, :3].T + matrix[:3, 3] for s in strokes]
+
+
 class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
     bl_idname = "directional.design_field"
     bl_label = "Design Field"
     bl_description = "Design a smooth directional field on the active mesh, aligned to the chosen edges"
     bl_options = {'REGISTER', 'UNDO'}
 
-    method: EnumProperty(
-        name="Method",
-        description="How the field is computed",
-        items=[('POWER', "Power Field",
-                "Smoothest N-RoSy (Knoeppel et al. 2013); globally optimal when nothing constrains it"),
-               ('INDEX_PRESCRIPTION', "Prescribed Singularities",
-                "Smoothest N-RoSy with exactly the singularities prescribed on vertices "
-                "(trivial connections, Crane et al. 2010); see Prescribe Singularity")],
-        default='POWER',
-    )
-    __annotations__.update(DESIGN_PROPERTIES)  # the same settings as the sidebar's
+    __annotations__ = dict(DESIGN_PROPERTIES)  # the same settings as the sidebar's
 
-    def run(self, context, core):
-        ob = context.active_object
-        V, F, poly = mesh_data.read_mesh(ob)
-        mesh = core.TriMesh(V, F)
-        context.window_manager.progress_update(20)
+    def constraints(self, context, core, ob, mesh, bundle):
+        """Faces and unit extrinsic directions of every chosen alignment source (edges and
+        strokes); empty arrays when nothing is chosen."""
         chosen = np.zeros(mesh.n_edges, dtype=bool)
         if self.align_boundary:
             chosen |= mesh.is_boundary_edge
@@ -106,8 +131,29 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
                     raise mesh_data.BlenderMeshError(
                         "No edges are selected: select the edges to align to, or turn off 'Selected Edges'.")
                 chosen |= mesh_data.blender_edges_to_core(ob.data, mesh, marked)
+        faces, directions = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        if chosen.any():
+            faces, directions = core.edge_constraints(mesh, chosen)
+        if self.align_strokes:
+            stroke_faces, stroke_directions = core.stroke_constraints(
+                mesh, guide_strokes(context, ob, self.guide_object))
+            # strokes win over edges on faces that have both
+            keep = ~np.isin(faces, stroke_faces)
+            faces = np.r_[faces[keep], stroke_faces]
+            directions = np.r_[directions[keep], stroke_directions]
+        return faces, directions
+
+    def run(self, context, core):
+        ob = context.active_object
+        V, F, poly = mesh_data.read_mesh(ob)
+        mesh = core.TriMesh(V, F)
+        context.window_manager.progress_update(10)
         bundle = core.FaceTangentBundle(mesh)
         groups = core.polygon_groups(bundle, poly)
+        if self.method in {'CONJUGATE', 'FRAME'} and self.N != 4:
+            raise mesh_data.BlenderMeshError(f"{self.method.title()} fields are 2^2 fields: set N to 4.")
+        if self.symmetry != 'NONE' and self.method != 'POWER':
+            raise mesh_data.BlenderMeshError("Mirror symmetry is available with the Power Field method.")
         if self.method == 'INDEX_PRESCRIPTION':
             prescribed = mesh_data.prescribed_indices(ob.data)
             vertices = np.flatnonzero(prescribed)
@@ -117,32 +163,105 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
             self.report({'INFO'}, f"Designed a {self.N}-field with {len(vertices)} prescribed singularities "
                                   f"(constraint error {result.error:.1e}).")
             return {'FINISHED'}
-        if self.align_curvature:
-            # curvature alignment is soft, so every constraint is: edges first, curvature elsewhere
-            pc = core.principal_curvature(bundle)
-            faces = np.arange(bundle.n_spaces)
-            directions = pc.d_max.copy()
-            weights = self.curvature_weight * pc.confidence + 1e-6
-            if chosen.any():
-                edge_faces, edge_directions = core.edge_constraints(mesh, chosen)
-                directions[edge_faces] = bundle.to_intrinsic(edge_faces, edge_directions)
-                weights[edge_faces] = self.alignment_weight
-            field = core.power_field(bundle, self.N, faces, directions, hard=False, weights=weights, groups=groups)
-        elif chosen.any():
-            faces, directions = core.edge_constraints(mesh, chosen)
-            weights = np.full(len(faces), self.alignment_weight)
-            field = core.power_field(bundle, self.N, faces, directions, hard=self.constraint == 'HARD',
-                                     weights=weights, groups=groups)
+        faces, directions = self.constraints(context, core, ob, mesh, bundle)
+        context.window_manager.progress_update(30)
+        field, note = self.design(core, mesh, bundle, groups, faces, directions)
+        context.window_manager.progress_update(80)
+        raw = field.raw
+        if self.method in {'FRAME', 'CONJUGATE', 'POLYVECTOR', 'CURL_REDUCED'}:
+            raw = raw / np.sqrt(np.mean(np.abs(raw) ** 2))  # lengths are part of these fields
         else:
-            faces = ()
-            field = core.power_field(bundle, self.N, groups=groups)
-        context.window_manager.progress_update(70)
-        raw = field.raw / np.maximum(np.abs(field.raw), 1e-300)
-        mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), raw), poly, "power")
-        matched = core.principal_matching(field)
-        aligned = f"aligned on {len(faces)} faces" if len(faces) else "unconstrained (globally optimal)"
-        self.report({'INFO'}, f"Designed a {self.N}-field, {aligned}; {len(matched.sing_indices)} singularities.")
+            raw = raw / np.maximum(np.abs(raw), 1e-300)
+        label = dict((m[0], m[1]) for m in DESIGN_METHODS)[self.method]
+        mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), raw), poly, label)
+        matched = core.principal_matching(core.CartesianField.from_raw(bundle, raw))
+        aligned = f"aligned on {len(faces)} faces" if len(faces) else "unconstrained"
+        self.report({'INFO'}, f"Designed a {self.N}-field ({label}), {aligned}; "
+                              f"{len(matched.sing_indices)} singularities{note}.")
         return {'FINISHED'}
+
+    def design(self, core, mesh, bundle, groups, faces, directions):
+        """The field of the chosen method, and a note for the report."""
+        N, hard = self.N, self.constraint == 'HARD'
+        weights = np.full(len(faces), self.alignment_weight)
+        if self.method == 'POWER' and self.symmetry != 'NONE':
+            if self.align_curvature or (len(faces) and not hard):
+                raise mesh_data.BlenderMeshError("Mirror symmetry works with exact constraints and no curvature "
+                                                 "alignment.")
+            normal = np.eye(3)["XYZ".index(self.symmetry)]
+            symmetry = core.mirror_symmetry(bundle, np.zeros(3), normal, groups=groups,
+                                            tolerance=1e-3 * mesh.bounding_box_diagonal)
+            return core.symmetric_power_field(bundle, N, symmetry, faces, directions), ", mirror-symmetric"
+        if self.method in {'POWER', 'CURL_REDUCED'}:
+            if self.align_curvature:
+                # curvature alignment is soft, so every constraint is: edges first, curvature elsewhere
+                pc = core.principal_curvature(bundle)
+                soft_faces = np.arange(bundle.n_spaces)
+                soft_dirs = pc.d_max.copy()
+                soft_weights = self.curvature_weight * pc.confidence + 1e-6
+                soft_dirs[faces] = bundle.to_intrinsic(faces, directions)
+                soft_weights[faces] = self.alignment_weight
+                field = core.power_field(bundle, N, soft_faces, soft_dirs, hard=False, weights=soft_weights,
+                                         groups=groups)
+            elif len(faces):
+                field = core.power_field(bundle, N, faces, directions, hard=hard, weights=weights, groups=groups)
+            else:
+                field = core.power_field(bundle, N, groups=groups)
+            if self.method == 'POWER':
+                return field, ""
+            start = core.CartesianField.from_raw(bundle, core.power_to_raw(field.data, N, normalize=True))
+            keep = hard and not self.align_curvature and len(faces)
+            reduced = core.reduce_curl(start, iterations=self.iterations, hard_spaces=faces if keep else (),
+                                       hard_vectors=directions if keep else None)
+            curl = reduced.max_polycurl
+            return reduced.field, f"; max PolyCurl {curl[0]:.2g} -> {curl[-1]:.2g}"
+        if self.method == 'POLYVECTOR':
+            if len(faces) == 0 and not self.align_curvature:
+                return core.polyvector_field(bundle, N, groups=groups), ""
+            soft_faces, soft_dirs, soft_weights = (faces, directions, weights) if not hard else ((), None, None)
+            hard_faces, hard_dirs = (faces, directions) if hard else ((), None)
+            if self.align_curvature:
+                pc = core.principal_curvature(bundle)
+                confident = np.flatnonzero(pc.confidence > 0.3)
+                extra = bundle.to_extrinsic(confident, pc.d_max[confident])
+                soft_faces = np.r_[np.asarray(soft_faces, dtype=np.int64), confident]
+                soft_dirs = np.r_[np.zeros((0, 3)) if soft_dirs is None else soft_dirs, extra]
+                soft_weights = np.r_[np.zeros(0) if soft_weights is None else soft_weights,
+                                     self.curvature_weight * pc.confidence[confident]]
+            field = core.polyvector_field(bundle, N, hard_faces, hard_dirs, soft_faces, soft_dirs, soft_weights,
+                                          rosy=self.rosy_weight, sign_symmetric=N % 2 == 0, groups=groups)
+            return field, ""
+        if self.method == 'CONJUGATE':
+            result = core.conjugate_field(bundle, faces, directions, iterations=self.iterations)
+            return result.field, f"; conjugacy error {result.errors[0]:.2g} -> {result.errors[-1]:.2g}"
+        if self.method == 'MIQ':
+            result = core.mixed_integer_field(bundle, N, faces, directions)
+            return result.field, f"; angle energy {result.energy:.3g}"
+        if self.method == 'FRAME':
+            return self.frame(core, mesh, bundle, faces, directions), ""
+        raise mesh_data.BlenderMeshError(f"Unknown method {self.method}.")
+
+    def frame(self, core, mesh, bundle, faces, directions):
+        """Frame field: edge constraints give square frames along the edges; principal
+        curvature (where it is clearly anisotropic) gives frames shortened across the
+        stronger curvature."""
+        frame_faces = [np.asarray(faces, dtype=np.int64)]
+        u = bundle.to_intrinsic(faces, directions) if len(faces) else np.zeros(0, complex)
+        frames = [np.stack([u, 1j * u], axis=1)]
+        if self.align_curvature or len(faces) == 0:
+            pc = core.principal_curvature(bundle)
+            scale = 0.1 * mesh.bounding_box_diagonal
+            chosen = np.setdiff1d(np.flatnonzero(pc.confidence > 0.5), faces)
+            if chosen.size:
+                along_max = pc.d_max[chosen] / (1 + np.abs(pc.k_max[chosen]) * scale)
+                along_min = pc.d_min[chosen] / (1 + np.abs(pc.k_min[chosen]) * scale)
+                frame_faces.append(chosen)
+                frames.append(np.stack([along_max, along_min], axis=1))
+        frame_faces = np.concatenate(frame_faces)
+        if frame_faces.size == 0:
+            raise mesh_data.BlenderMeshError("A frame field needs edges to align to, or clearly anisotropic "
+                                             "curvature: turn on an alignment source.")
+        return core.frame_field(bundle, frame_faces, np.concatenate(frames)).field
 
 
 class DIRECTIONAL_OT_prescribe_singularity(_MeshOperator, bpy.types.Operator):

@@ -23,14 +23,25 @@ class VIEW3D_PT_directional_field(_DirectionalPanel, bpy.types.Panel):
         settings = context.scene.directional
         layout = self.layout
         layout.use_property_split = True
+        layout.prop(settings, "method")
         layout.prop(settings, "N")
         col = layout.column(heading="Align to")
         for name in ("align_boundary", "align_sharp", "align_seams", "align_selected", "align_by_angle",
-                     "align_curvature"):
+                     "align_curvature", "align_strokes"):
             col.prop(settings, name)
         row = layout.row()
         row.active = settings.align_by_angle
         row.prop(settings, "sharp_angle")
+        row = layout.row()
+        row.active = settings.align_strokes
+        row.prop_search(settings, "guide_object", bpy.data, "objects")
+        row = layout.row()
+        row.active = settings.method == 'POWER'
+        row.prop(settings, "symmetry", expand=True)
+        if settings.method == 'POLYVECTOR':
+            layout.prop(settings, "rosy_weight")
+        if settings.method in {'CURL_REDUCED', 'CONJUGATE'}:
+            layout.prop(settings, "iterations")
         layout.prop(settings, "constraint")
         row = layout.row()
         row.active = settings.constraint == 'SOFT' or settings.align_curvature

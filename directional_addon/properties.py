@@ -3,11 +3,32 @@
 import math
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 
 # Field-design settings: shown in the panel and taken by directional.design_field.
+DESIGN_METHODS = [
+    ('POWER', "Power Field",
+     "Smoothest N-RoSy (Knoeppel et al. 2013); globally optimal when nothing constrains it"),
+    ('POLYVECTOR', "PolyVector",
+     "Independent directions per face (Diamanti et al. 2014): several constraints per face, "
+     "directions need not be evenly spread"),
+    ('CURL_REDUCED', "Integrable (Curl-Reduced)",
+     "A power field made as curl-free as possible (Diamanti et al. 2015), for parameterization"),
+    ('CONJUGATE', "Conjugate",
+     "Two directions conjugate under the surface's curvature (Liu et al. 2011), for planar-quad panels; N = 4"),
+    ('FRAME', "Frame Field",
+     "Anisotropic, non-orthogonal cross field (Panozzo et al. 2014), stretched along principal curvature; N = 4"),
+    ('MIQ', "Mixed-Integer",
+     "Angles and integer period jumps rounded greedily (Bommes et al. 2009); smoothest in angle"),
+    ('INDEX_PRESCRIPTION', "Prescribed Singularities",
+     "Smoothest N-RoSy with exactly the singularities prescribed on vertices "
+     "(trivial connections, Crane et al. 2010); see Prescribe Singularity"),
+]
+
 DESIGN_PROPERTIES = dict(
+    method=EnumProperty(name="Method", description="How the field is computed", items=DESIGN_METHODS,
+                        default='POWER'),
     N=IntProperty(name="N", description="Number of directions per face (4: a cross field)",
                    default=4, min=1, max=12),
     align_boundary=BoolProperty(name="Boundaries", description="Align to the mesh boundary", default=True),
@@ -30,6 +51,24 @@ DESIGN_PROPERTIES = dict(
                                   description="Follow the principal curvature directions (soft)", default=False),
     curvature_weight=FloatProperty(name="Curvature Weight", description="Weight of curvature alignment",
                                     default=0.1, min=1e-4, max=1e4, soft_max=10.0),
+    align_strokes=BoolProperty(name="Guide Strokes",
+                               description="Align to strokes drawn on the mesh (a grease-pencil object, "
+                                           "or the scene's annotations)", default=False),
+    guide_object=StringProperty(name="Guide Object",
+                                description="Grease-pencil object whose strokes guide the field; empty: the "
+                                            "scene's annotations", default=""),
+    symmetry=EnumProperty(
+        name="Symmetry", description="Make the field mirror-symmetric about a plane through the object's origin "
+                                     "(Power Field method; the mesh must be symmetric)",
+        items=[('NONE', "None", "No symmetry"), ('X', "X", "Mirror across the local YZ plane"),
+               ('Y', "Y", "Mirror across the local XZ plane"), ('Z', "Z", "Mirror across the local XY plane")],
+        default='NONE'),
+    rosy_weight=FloatProperty(name="RoSy Weight",
+                              description="PolyVector: how strongly the directions are pulled toward an "
+                                          "evenly spread N-RoSy", default=0.0, min=0.0, max=1e4, soft_max=100.0),
+    iterations=IntProperty(name="Iterations",
+                           description="Iterations of the curl-reduction or conjugate-field optimization",
+                           default=50, min=1, max=1000),
 )
 
 

@@ -317,8 +317,11 @@ def test_symmetry_errors():
     symmetry = core.mirror_symmetry(torus, [0, 0, 0], [1, 0, 0])
     f = 7
     g = int(symmetry.mirror[f])
-    with pytest.raises(core.FieldError, match="disagree"):
-        core.symmetric_power_field(torus, 4, symmetry, [f, g], [1 + 0j, np.exp(0.3j)])
+    # disagreeing constraints on mirror images: the smaller index wins, symmetrically
+    field = core.symmetric_power_field(torus, 4, symmetry, [g, f], [np.exp(0.3j), 1 + 0j])
+    assert _symmetry_error(field, symmetry) < 1e-6
+    winner = min(f, g)
+    assert np.abs(np.angle(field.data[winner] / (np.exp(0.3j) if winner == g else 1.0) ** 4)) < 1e-9
     on_plane = int(np.flatnonzero(symmetry.mirror == np.arange(torus.n_spaces))[0])
     with pytest.raises(core.FieldError, match="mirror plane"):
         core.symmetric_power_field(torus, 4, symmetry, [on_plane], [np.exp(0.3j) * symmetry.factor[on_plane] ** 0.5])
@@ -341,3 +344,37 @@ def test_stroke_constraints_follow_a_curve_on_the_surface():
         core.stroke_constraints(torus, [stroke + [0, 0, 10.0]])
     with pytest.raises(core.FieldError, match="two distinct points"):
         core.stroke_constraints(torus, [stroke[:1]])
+
+
+def test_polyvector_on_polygon_groups_is_rigid_per_polygon():
+    torus = diagonal_torus()
+    tb = core.FaceTangentBundle(torus)
+    groups = core.polygon_groups(tb, np.arange(tb.n_spaces) // 2)
+    faces, directions = np.array([0, 1, 40]), np.array([[1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0]])
+    field = core.polyvector_field(tb, 4, faces, directions, groups=groups)
+    # the two triangles of each quad hold the same vectors, carried by parallel transport
+    degree = 4 - np.arange(4)
+    carried = groups.transport[:, None] ** degree * field.data[groups.reference][groups.triangle_polygon]
+    np.testing.assert_allclose(carried, field.data, atol=1e-12)
+    raw = field.raw
+    z = tb.to_intrinsic(faces, directions)
+    got = raw[faces]
+    assert np.min(np.abs(got - z[:, None] / np.abs(z[:, None]) * np.abs(got)), axis=1).max() < 1e-6
+    # both triangles of quad 0 asked for the same direction: one root pair, not two
+    gaps = np.mod(np.angle(raw[0, 1] / raw[0, 0]), np.pi)
+    assert 0.3 < gaps < np.pi - 0.3
+
+
+def test_curl_reduction_with_direction_constraints():
+    mesh = load_mesh("bumpy.off")
+    tb = core.FaceTangentBundle(mesh)
+    faces, directions = core.edge_constraints(mesh, core.sharp_edges(mesh, np.radians(30)))
+    power = core.power_field(tb, 4, faces, directions)
+    start = core.CartesianField.from_raw(tb, core.power_to_raw(power.data, 4, normalize=True))
+    result = core.reduce_curl(start, iterations=50, hard_spaces=faces, hard_vectors=directions)
+    raw = result.field.raw
+    z = tb.to_intrinsic(faces, directions)
+    # one vector of every constrained face still lies along its edge
+    assert np.min(np.abs(np.angle(raw[faces] / z[:, None])), axis=1).max() < 1e-9
+    assert result.max_polycurl[-1] < result.max_polycurl[0] / 20
+    assert _is_ccw(raw)
