@@ -24,12 +24,15 @@ class Factorization:
         B = A[self._order][:, self._order].tocsc()
         self._lu = spla.splu(B, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                              options=dict(SymmetricMode=True))
+        self._inverse_order = np.argsort(self._order)
+        self.dtype = B.dtype
 
     def solve(self, b):
         b = np.asarray(b)
-        x = np.empty(b.shape, dtype=np.result_type(b.dtype, self._lu.L.dtype))
-        x[self._order] = self._lu.solve(np.ascontiguousarray(b[self._order]))
-        return x
+        if np.iscomplexobj(b) and not np.iscomplexobj(np.empty(0, self.dtype)):
+            return self.solve(b.real) + 1j * self.solve(b.imag)
+        y = self._lu.solve(np.ascontiguousarray(b[self._order]).astype(np.result_type(b.dtype, self.dtype)))
+        return y[self._inverse_order]
 
 
 def factorize(A):

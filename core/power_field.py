@@ -55,7 +55,10 @@ def _smallest_eigenvector(L, masses):
     lu = factorize(L + shift * M)
     op = spla.LinearOperator(L.shape, matvec=lu.solve, dtype=dtype)
     start = np.ones(n, dtype=dtype)
-    _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start)
+    # a tolerance far below what a direction field needs: 21 solves instead of 31 on a
+    # 64k-face mesh (a shorter Lanczos basis, ncv=8, saves 4 more but can converge to the
+    # second eigenvector)
+    _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start, tol=1e-6)
     y = vec[:, 0]
     return y * np.sqrt(masses.sum() / np.real(np.vdot(y, masses * y)))
 
