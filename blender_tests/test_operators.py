@@ -1,6 +1,5 @@
 import math
 import os
-import sys
 
 import bpy
 import numpy as np
@@ -443,3 +442,25 @@ def test_design_methods_refuse_bad_settings(core):
     with pytest.raises(RuntimeError, match="No strokes"):
         run(bpy.ops.directional.design_field, ob, align_strokes=True, guide_object="")
     assert "directional_field" not in ob.data
+
+
+def test_long_operators_run_as_cancellable_jobs(extension, core):
+    jobs = extension.directional_addon.jobs
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24)
+    ob = bpy.context.active_object
+    V, T, _ = arrays(ob)
+    mesh = core.TriMesh(V, T)
+    # a job cancelled right away stops at its first progress point, with no result
+    job = jobs.Job(lambda progress: core.quad_remesh(mesh, 300, progress=progress))
+    job.cancel()
+    job.start().wait(60)
+    assert job.done and job.cancelled and job.result is None and job.error is None
+    # one left alone finishes with what the synchronous call gives
+    job = jobs.Job(lambda progress: core.quad_remesh(mesh, 300, progress=progress)).start()
+    job.wait(120)
+    assert job.done and job.error is None and len(job.result.faces) == len(core.quad_remesh(mesh, 300).faces)
+    # invoked without a window (scripts, background), the operators run to completion
+    with bpy.context.temp_override(active_object=ob, object=ob, selected_objects=[ob]):
+        assert bpy.ops.directional.quad_remesh('INVOKE_DEFAULT', target_faces=300) == {'FINISHED'}
+        assert bpy.ops.directional.design_field('INVOKE_DEFAULT', method='CURL_REDUCED', iterations=5) == {'FINISHED'}
+        assert bpy.ops.directional.parameterize('INVOKE_DEFAULT') == {'FINISHED'}

@@ -106,7 +106,7 @@ def closest_conjugate_pair(u, v, S):
 
 
 def conjugate_field(bundle, hard_spaces=(), hard_vectors=None, start=None, iterations=100,
-                    proximity=1.0, growth=1.25, tolerance=1e-4):
+                    proximity=1.0, growth=1.25, tolerance=1e-4, progress=None):
     """A smooth conjugate 2^2 field.
 
     Parameters
@@ -124,6 +124,8 @@ def conjugate_field(bundle, hard_spaces=(), hard_vectors=None, start=None, itera
         ``growth`` every iteration.
     tolerance : float
         Stop when the mean conjugacy error falls below ``tolerance`` times its start.
+    progress : callable(fraction, text), optional
+        Called before every iteration; an exception it raises stops the iteration.
 
     Returns :class:`ConjugateField`.
     """
@@ -140,9 +142,11 @@ def conjugate_field(bundle, hard_spaces=(), hard_vectors=None, start=None, itera
     field = start
     errors = [float(weights @ conjugacy_error(field, S))]
     weight = float(proximity)
-    for _ in range(int(iterations)):
+    for i in range(int(iterations)):
         if errors[-1] <= tolerance * errors[0]:
             break
+        if progress is not None:
+            progress(i / iterations, f"conjugate field, iteration {i + 1}")
         u, v = _pair(field)
         pu, pv = closest_conjugate_pair(u, v, S)
         pu, pv = np.where(fixed, u, pu), np.where(fixed, v, pv)

@@ -237,14 +237,17 @@ class CurlReducer:
         return result
 
 
-def reduce_curl(field, iterations=50, hard_spaces=(), hard_vectors=None, **options):
+def reduce_curl(field, iterations=50, hard_spaces=(), hard_vectors=None, progress=None, **options):
     """Reduce the curl of a face-bundle field for ``iterations`` steps.
 
-    ``options`` are those of :class:`CurlReducer`. Returns :class:`CurlReduction`; its
-    field keeps every face's vectors in counter-clockwise order.
+    ``options`` are those of :class:`CurlReducer`; ``progress(fraction, text)``, if given,
+    is called before every step (an exception it raises stops the iteration). Returns
+    :class:`CurlReduction`; its field keeps every face's vectors in counter-clockwise order.
     """
     reducer = CurlReducer(field, hard_spaces, hard_vectors, **options)
     history = [float(polycurl(reducer._field()).max())]
-    for _ in range(int(iterations)):
+    for i in range(int(iterations)):
+        if progress is not None:
+            progress(i / iterations, f"curl reduction, step {i + 1} of {iterations}")
         history.append(reducer.step())
     return CurlReduction(curl_matching(reducer._field()), np.asarray(history))

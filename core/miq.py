@@ -63,7 +63,7 @@ def _forest_with_roots(n, adjacency, roots, component):
     return tree, all_roots
 
 
-def mixed_integer_field(bundle, N=4, spaces=(), vectors=None, batch=0.05):
+def mixed_integer_field(bundle, N=4, spaces=(), vectors=None, batch=0.05, progress=None):
     """Smoothest N-RoSy in the angle / period-jump formulation, by greedy rounding.
 
     Parameters
@@ -76,6 +76,8 @@ def mixed_integer_field(bundle, N=4, spaces=(), vectors=None, batch=0.05):
     batch : float in (0, 1]
         Fraction of the still-real jumps rounded per solve (the nearest to an integer
         first); a single jump per solve is Bommes et al.'s original greedy order.
+    progress : callable(fraction, text), optional
+        Called before every solve; an exception it raises stops the rounding.
 
     Returns :class:`MixedIntegerField`.
     """
@@ -124,6 +126,9 @@ def mixed_integer_field(bundle, N=4, spaces=(), vectors=None, batch=0.05):
     integer = n + np.flatnonzero(~tree)
     n_solves = 0
     while True:
+        if progress is not None:
+            done = 1.0 - np.count_nonzero(~known[integer]) / max(integer.size, 1)
+            progress(done, f"rounding period jumps ({n_solves} solves)")
         free = np.flatnonzero(~known)
         x = value.copy()
         if free.size:

@@ -34,7 +34,7 @@ class QuadRemesh:
 
 
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
-                feature_edges=None):
+                feature_edges=None, progress=None):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     Parameters
@@ -49,6 +49,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         Soft alignment to principal curvature directions (0: off).
     feature_edges : (nE,) bool, optional
         More edges to follow (e.g. the user's marked edges).
+    progress : callable(fraction, text), optional
+        Called before every stage; an exception it raises stops the remeshing.
 
     Returns
     -------
@@ -58,8 +60,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     """
     if int(target_faces) < 4:
         raise FieldError("Ask for at least 4 faces.")
+    report = progress or (lambda fraction, text: None)
     times = {}
     t = time.perf_counter()
+    report(0.0, "designing the field")
     bundle = FaceTangentBundle(mesh)
     chosen = np.zeros(mesh.n_edges, dtype=bool)
     if sharp_angle is not None:
@@ -86,6 +90,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    report(0.2, "integrating")
     spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
     pure = True
     try:
@@ -98,6 +103,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     times["integration"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    report(0.7, "meshing the isolines")
     polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees

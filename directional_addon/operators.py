@@ -7,13 +7,15 @@ from the mesh become an error report and the operator cancels with nothing creat
 
 import math
 import os
+import time
+from types import SimpleNamespace
 
 import bpy
 import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from . import mesh_data, results
+from . import jobs, mesh_data, results
 from .properties import DESIGN_METHODS, DESIGN_PROPERTIES
 
 
@@ -65,6 +67,83 @@ class _MeshOperator:
         return mesh, bundle, core.CartesianField.from_raw(bundle, raw), poly
 
 
+# viewport navigation stays possible while a long operator computes
+_NAVIGATION = {'MIDDLEMOUSE', 'WHEELUPMOUSE', 'WHEELDOWNMOUSE', 'TRACKPADPAN', 'TRACKPADZOOM', 'MOUSEMOVE',
+               'INBETWEEN_MOUSEMOVE', 'NDOF_MOTION'}
+
+
+class _LongOperator(_MeshOperator):
+    """An operator whose computation can take long.
+
+    Subclasses implement ``prepare(context, core) -> (work, finish)``: ``prepare`` reads
+    everything it needs from Blender, ``work(progress)`` computes from those arrays only
+    (no Blender data), and ``finish(context, output)`` writes the results and returns the
+    operator's result set. Run from a script or in background mode, the three run in a
+    row; run interactively, ``work`` runs on a worker thread while a modal handler shows
+    progress in the status bar and Esc cancels, leaving everything as it was.
+    """
+
+    def run(self, context, core):
+        work, finish = self.prepare(context, core)
+        wm = context.window_manager
+        return finish(context, work(lambda fraction, text="": wm.progress_update(int(100 * fraction))))
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        core = _core()
+        try:
+            with mesh_data.object_mode(context.active_object):
+                work, self._finish = self.prepare(context, core)
+        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        self._source = context.active_object
+        self._job = jobs.Job(work).start()
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        self._timer = wm.event_timer_add(0.1, window=context.window)
+        wm.modal_handler_add(self)
+        return {'RUNNING_MODAL'}
+
+    def modal(self, context, event):
+        if event.type == 'ESC':
+            self._job.cancel()
+            self._stop(context)
+            self.report({'WARNING'}, f"{self.bl_label} cancelled: nothing was changed.")
+            return {'CANCELLED'}
+        if event.type != 'TIMER':
+            return {'PASS_THROUGH'} if event.type in _NAVIGATION else {'RUNNING_MODAL'}
+        job = self._job
+        context.window_manager.progress_update(int(100 * job.fraction))
+        if context.workspace is not None:
+            context.workspace.status_text_set(f"{self.bl_label}: {job.text or 'working'} "
+                                              f"({100 * job.fraction:.0f}%), Esc to cancel")
+        if not job.done:
+            return {'RUNNING_MODAL'}
+        self._stop(context)
+        core = _core()
+        if job.error is not None:
+            if isinstance(job.error, (core.DirectionalError, mesh_data.BlenderMeshError)):
+                self.report({'ERROR'}, str(job.error))
+                return {'CANCELLED'}
+            raise job.error
+        try:
+            with context.temp_override(active_object=self._source, object=self._source):
+                with mesh_data.object_mode(self._source):
+                    return self._finish(context, job.result)
+        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+
+    def _stop(self, context):
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
+
+
 def _mean_edge_length(mesh):
     return float(np.linalg.norm(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], axis=1).mean())
 
@@ -107,7 +186,94 @@ def guide_strokes(context, source, guide_object):
     return [s @ matrix[:3, :3].T + matrix[:3, 3] for s in strokes]
 
 
-class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
+def design(core, s, mesh, bundle, groups, faces, directions, progress):
+    """The field of the chosen method (settings ``s``) and a note for the report; no
+    Blender data is touched, so this runs on a worker thread."""
+    N, hard = s.N, s.constraint == 'HARD'
+    weights = np.full(len(faces), s.alignment_weight)
+    step = lambda fraction, text="": progress(0.2 + 0.7 * fraction, text)  # noqa: E731
+    if s.method == 'POWER' and s.symmetry != 'NONE':
+        if s.align_curvature or (len(faces) and not hard):
+            raise mesh_data.BlenderMeshError("Mirror symmetry works with exact constraints and no curvature "
+                                             "alignment.")
+        normal = np.eye(3)["XYZ".index(s.symmetry)]
+        symmetry = core.mirror_symmetry(bundle, np.zeros(3), normal, groups=groups,
+                                        tolerance=1e-3 * mesh.bounding_box_diagonal)
+        return core.symmetric_power_field(bundle, N, symmetry, faces, directions), ", mirror-symmetric"
+    if s.method in {'POWER', 'CURL_REDUCED'}:
+        if s.align_curvature:
+            # curvature alignment is soft, so every constraint is: edges first, curvature elsewhere
+            pc = core.principal_curvature(bundle)
+            soft_faces = np.arange(bundle.n_spaces)
+            soft_dirs = pc.d_max.copy()
+            soft_weights = s.curvature_weight * pc.confidence + 1e-6
+            soft_dirs[faces] = bundle.to_intrinsic(faces, directions)
+            soft_weights[faces] = s.alignment_weight
+            field = core.power_field(bundle, N, soft_faces, soft_dirs, hard=False, weights=soft_weights,
+                                     groups=groups)
+        elif len(faces):
+            field = core.power_field(bundle, N, faces, directions, hard=hard, weights=weights, groups=groups)
+        else:
+            field = core.power_field(bundle, N, groups=groups)
+        if s.method == 'POWER':
+            return field, ""
+        start = core.CartesianField.from_raw(bundle, core.power_to_raw(field.data, N, normalize=True))
+        keep = hard and not s.align_curvature and len(faces)
+        reduced = core.reduce_curl(start, iterations=s.iterations, hard_spaces=faces if keep else (),
+                                   hard_vectors=directions if keep else None, progress=step)
+        curl = reduced.max_polycurl
+        return reduced.field, f"; max PolyCurl {curl[0]:.2g} -> {curl[-1]:.2g}"
+    if s.method == 'POLYVECTOR':
+        if len(faces) == 0 and not s.align_curvature:
+            return core.polyvector_field(bundle, N, groups=groups), ""
+        soft_faces, soft_dirs, soft_weights = (faces, directions, weights) if not hard else ((), None, None)
+        hard_faces, hard_dirs = (faces, directions) if hard else ((), None)
+        if s.align_curvature:
+            pc = core.principal_curvature(bundle)
+            confident = np.flatnonzero(pc.confidence > 0.3)
+            extra = bundle.to_extrinsic(confident, pc.d_max[confident])
+            soft_faces = np.r_[np.asarray(soft_faces, dtype=np.int64), confident]
+            soft_dirs = np.r_[np.zeros((0, 3)) if soft_dirs is None else soft_dirs, extra]
+            soft_weights = np.r_[np.zeros(0) if soft_weights is None else soft_weights,
+                                 s.curvature_weight * pc.confidence[confident]]
+        field = core.polyvector_field(bundle, N, hard_faces, hard_dirs, soft_faces, soft_dirs, soft_weights,
+                                      rosy=s.rosy_weight, sign_symmetric=N % 2 == 0, groups=groups)
+        return field, ""
+    if s.method == 'CONJUGATE':
+        result = core.conjugate_field(bundle, faces, directions, iterations=s.iterations, progress=step)
+        return result.field, f"; conjugacy error {result.errors[0]:.2g} -> {result.errors[-1]:.2g}"
+    if s.method == 'MIQ':
+        result = core.mixed_integer_field(bundle, N, faces, directions, progress=step)
+        return result.field, f"; angle energy {result.energy:.3g}"
+    if s.method == 'FRAME':
+        return frame_field(core, s, mesh, bundle, faces, directions), ""
+    raise mesh_data.BlenderMeshError(f"Unknown method {s.method}.")
+
+
+def frame_field(core, s, mesh, bundle, faces, directions):
+    """Frame field: edge constraints give square frames along the edges; principal
+    curvature (where it is clearly anisotropic) gives frames shortened across the
+    stronger curvature."""
+    frame_faces = [np.asarray(faces, dtype=np.int64)]
+    u = bundle.to_intrinsic(faces, directions) if len(faces) else np.zeros(0, complex)
+    frames = [np.stack([u, 1j * u], axis=1)]
+    if s.align_curvature or len(faces) == 0:
+        pc = core.principal_curvature(bundle)
+        scale = 0.1 * mesh.bounding_box_diagonal
+        chosen = np.setdiff1d(np.flatnonzero(pc.confidence > 0.5), faces)
+        if chosen.size:
+            along_max = pc.d_max[chosen] / (1 + np.abs(pc.k_max[chosen]) * scale)
+            along_min = pc.d_min[chosen] / (1 + np.abs(pc.k_min[chosen]) * scale)
+            frame_faces.append(chosen)
+            frames.append(np.stack([along_max, along_min], axis=1))
+    frame_faces = np.concatenate(frame_faces)
+    if frame_faces.size == 0:
+        raise mesh_data.BlenderMeshError("A frame field needs edges to align to, or clearly anisotropic "
+                                         "curvature: turn on an alignment source.")
+    return core.frame_field(bundle, frame_faces, np.concatenate(frames)).field
+
+
+class DIRECTIONAL_OT_design_field(_LongOperator, bpy.types.Operator):
     bl_idname = "directional.design_field"
     bl_label = "Design Field"
     bl_description = "Design a smooth directional field on the active mesh, aligned to the chosen edges"
@@ -115,7 +281,7 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
 
     __annotations__ = dict(DESIGN_PROPERTIES)  # the same settings as the sidebar's
 
-    def constraints(self, context, core, ob, mesh, bundle):
+    def constraints(self, context, core, ob, mesh):
         """Faces and unit extrinsic directions of every chosen alignment source (edges and
         strokes); empty arrays when nothing is chosen."""
         chosen = np.zeros(mesh.n_edges, dtype=bool)
@@ -143,126 +309,48 @@ class DIRECTIONAL_OT_design_field(_MeshOperator, bpy.types.Operator):
             directions = np.r_[directions[keep], stroke_directions]
         return faces, directions
 
-    def run(self, context, core):
+    def prepare(self, context, core):
         ob = context.active_object
         V, F, poly = mesh_data.read_mesh(ob)
         mesh = core.TriMesh(V, F)
-        context.window_manager.progress_update(10)
-        bundle = core.FaceTangentBundle(mesh)
-        groups = core.polygon_groups(bundle, poly)
-        if self.method in {'CONJUGATE', 'FRAME'} and self.N != 4:
-            raise mesh_data.BlenderMeshError(f"{self.method.title()} fields are 2^2 fields: set N to 4.")
-        if self.symmetry != 'NONE' and self.method != 'POWER':
+        settings = SimpleNamespace(**{name: getattr(self, name) for name in DESIGN_PROPERTIES})
+        if settings.method in {'CONJUGATE', 'FRAME'} and settings.N != 4:
+            raise mesh_data.BlenderMeshError(f"{settings.method.title()} fields are 2^2 fields: set N to 4.")
+        if settings.symmetry != 'NONE' and settings.method != 'POWER':
             raise mesh_data.BlenderMeshError("Mirror symmetry is available with the Power Field method.")
-        if self.method == 'INDEX_PRESCRIPTION':
-            prescribed = mesh_data.prescribed_indices(ob.data)
-            vertices = np.flatnonzero(prescribed)
-            result = core.index_prescription(bundle, self.N, vertices, prescribed[vertices], groups=groups)
-            mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), result.field.raw),
-                                  poly, "index prescription")
-            self.report({'INFO'}, f"Designed a {self.N}-field with {len(vertices)} prescribed singularities "
-                                  f"(constraint error {result.error:.1e}).")
-            return {'FINISHED'}
-        faces, directions = self.constraints(context, core, ob, mesh, bundle)
-        context.window_manager.progress_update(30)
-        field, note = self.design(core, mesh, bundle, groups, faces, directions)
-        context.window_manager.progress_update(80)
-        raw = field.raw
-        if self.method in {'FRAME', 'CONJUGATE', 'POLYVECTOR', 'CURL_REDUCED'}:
-            raw = raw / np.sqrt(np.mean(np.abs(raw) ** 2))  # lengths are part of these fields
-        else:
-            raw = raw / np.maximum(np.abs(raw), 1e-300)
-        label = dict((m[0], m[1]) for m in DESIGN_METHODS)[self.method]
-        mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), raw), poly, label)
-        matched = core.principal_matching(core.CartesianField.from_raw(bundle, raw))
-        aligned = f"aligned on {len(faces)} faces" if len(faces) else "unconstrained"
-        self.report({'INFO'}, f"Designed a {self.N}-field ({label}), {aligned}; "
-                              f"{len(matched.sing_indices)} singularities{note}.")
-        return {'FINISHED'}
+        prescribed = mesh_data.prescribed_indices(ob.data) if settings.method == 'INDEX_PRESCRIPTION' else None
+        faces, directions = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        if settings.method != 'INDEX_PRESCRIPTION':
+            faces, directions = self.constraints(context, core, ob, mesh)
 
-    def design(self, core, mesh, bundle, groups, faces, directions):
-        """The field of the chosen method, and a note for the report."""
-        N, hard = self.N, self.constraint == 'HARD'
-        weights = np.full(len(faces), self.alignment_weight)
-        if self.method == 'POWER' and self.symmetry != 'NONE':
-            if self.align_curvature or (len(faces) and not hard):
-                raise mesh_data.BlenderMeshError("Mirror symmetry works with exact constraints and no curvature "
-                                                 "alignment.")
-            normal = np.eye(3)["XYZ".index(self.symmetry)]
-            symmetry = core.mirror_symmetry(bundle, np.zeros(3), normal, groups=groups,
-                                            tolerance=1e-3 * mesh.bounding_box_diagonal)
-            return core.symmetric_power_field(bundle, N, symmetry, faces, directions), ", mirror-symmetric"
-        if self.method in {'POWER', 'CURL_REDUCED'}:
-            if self.align_curvature:
-                # curvature alignment is soft, so every constraint is: edges first, curvature elsewhere
-                pc = core.principal_curvature(bundle)
-                soft_faces = np.arange(bundle.n_spaces)
-                soft_dirs = pc.d_max.copy()
-                soft_weights = self.curvature_weight * pc.confidence + 1e-6
-                soft_dirs[faces] = bundle.to_intrinsic(faces, directions)
-                soft_weights[faces] = self.alignment_weight
-                field = core.power_field(bundle, N, soft_faces, soft_dirs, hard=False, weights=soft_weights,
-                                         groups=groups)
-            elif len(faces):
-                field = core.power_field(bundle, N, faces, directions, hard=hard, weights=weights, groups=groups)
+        def work(progress):
+            progress(0.1, "building the tangent bundle")
+            bundle = core.FaceTangentBundle(mesh)
+            groups = core.polygon_groups(bundle, poly)
+            progress(0.2, "designing the field")
+            if prescribed is not None:
+                vertices = np.flatnonzero(prescribed)
+                result = core.index_prescription(bundle, settings.N, vertices, prescribed[vertices], groups=groups)
+                note = f" with {len(vertices)} prescribed singularities (constraint error {result.error:.1e})"
+                return bundle, result.field.raw / np.abs(result.field.raw), note
+            field, note = design(core, settings, mesh, bundle, groups, faces, directions, progress)
+            raw = field.raw
+            if settings.method in {'FRAME', 'CONJUGATE', 'POLYVECTOR', 'CURL_REDUCED'}:
+                raw = raw / np.sqrt(np.mean(np.abs(raw) ** 2))  # lengths are part of these fields
             else:
-                field = core.power_field(bundle, N, groups=groups)
-            if self.method == 'POWER':
-                return field, ""
-            start = core.CartesianField.from_raw(bundle, core.power_to_raw(field.data, N, normalize=True))
-            keep = hard and not self.align_curvature and len(faces)
-            reduced = core.reduce_curl(start, iterations=self.iterations, hard_spaces=faces if keep else (),
-                                       hard_vectors=directions if keep else None)
-            curl = reduced.max_polycurl
-            return reduced.field, f"; max PolyCurl {curl[0]:.2g} -> {curl[-1]:.2g}"
-        if self.method == 'POLYVECTOR':
-            if len(faces) == 0 and not self.align_curvature:
-                return core.polyvector_field(bundle, N, groups=groups), ""
-            soft_faces, soft_dirs, soft_weights = (faces, directions, weights) if not hard else ((), None, None)
-            hard_faces, hard_dirs = (faces, directions) if hard else ((), None)
-            if self.align_curvature:
-                pc = core.principal_curvature(bundle)
-                confident = np.flatnonzero(pc.confidence > 0.3)
-                extra = bundle.to_extrinsic(confident, pc.d_max[confident])
-                soft_faces = np.r_[np.asarray(soft_faces, dtype=np.int64), confident]
-                soft_dirs = np.r_[np.zeros((0, 3)) if soft_dirs is None else soft_dirs, extra]
-                soft_weights = np.r_[np.zeros(0) if soft_weights is None else soft_weights,
-                                     self.curvature_weight * pc.confidence[confident]]
-            field = core.polyvector_field(bundle, N, hard_faces, hard_dirs, soft_faces, soft_dirs, soft_weights,
-                                          rosy=self.rosy_weight, sign_symmetric=N % 2 == 0, groups=groups)
-            return field, ""
-        if self.method == 'CONJUGATE':
-            result = core.conjugate_field(bundle, faces, directions, iterations=self.iterations)
-            return result.field, f"; conjugacy error {result.errors[0]:.2g} -> {result.errors[-1]:.2g}"
-        if self.method == 'MIQ':
-            result = core.mixed_integer_field(bundle, N, faces, directions)
-            return result.field, f"; angle energy {result.energy:.3g}"
-        if self.method == 'FRAME':
-            return self.frame(core, mesh, bundle, faces, directions), ""
-        raise mesh_data.BlenderMeshError(f"Unknown method {self.method}.")
+                raw = raw / np.maximum(np.abs(raw), 1e-300)
+            matched = core.principal_matching(core.CartesianField.from_raw(bundle, raw))
+            aligned = f"aligned on {len(faces)} faces" if len(faces) else "unconstrained"
+            return bundle, raw, f", {aligned}; {len(matched.sing_indices)} singularities{note}"
 
-    def frame(self, core, mesh, bundle, faces, directions):
-        """Frame field: edge constraints give square frames along the edges; principal
-        curvature (where it is clearly anisotropic) gives frames shortened across the
-        stronger curvature."""
-        frame_faces = [np.asarray(faces, dtype=np.int64)]
-        u = bundle.to_intrinsic(faces, directions) if len(faces) else np.zeros(0, complex)
-        frames = [np.stack([u, 1j * u], axis=1)]
-        if self.align_curvature or len(faces) == 0:
-            pc = core.principal_curvature(bundle)
-            scale = 0.1 * mesh.bounding_box_diagonal
-            chosen = np.setdiff1d(np.flatnonzero(pc.confidence > 0.5), faces)
-            if chosen.size:
-                along_max = pc.d_max[chosen] / (1 + np.abs(pc.k_max[chosen]) * scale)
-                along_min = pc.d_min[chosen] / (1 + np.abs(pc.k_min[chosen]) * scale)
-                frame_faces.append(chosen)
-                frames.append(np.stack([along_max, along_min], axis=1))
-        frame_faces = np.concatenate(frame_faces)
-        if frame_faces.size == 0:
-            raise mesh_data.BlenderMeshError("A frame field needs edges to align to, or clearly anisotropic "
-                                             "curvature: turn on an alignment source.")
-        return core.frame_field(bundle, frame_faces, np.concatenate(frames)).field
+        def finish(context, output):
+            bundle, raw, note = output
+            label = dict((m[0], m[1]) for m in DESIGN_METHODS)[settings.method]
+            mesh_data.store_field(ob.data, bundle.to_extrinsic(np.arange(bundle.n_spaces), raw), poly, label)
+            self.report({'INFO'}, f"Designed a {settings.N}-field ({label}){note}.")
+            return {'FINISHED'}
 
+        return work, finish
 
 class DIRECTIONAL_OT_prescribe_singularity(_MeshOperator, bpy.types.Operator):
     bl_idname = "directional.prescribe_singularity"
@@ -439,7 +527,7 @@ def _write_uv(mesh, name, corner_uv, tri_loops):
     return layer
 
 
-class DIRECTIONAL_OT_parameterize(_MeshOperator, bpy.types.Operator):
+class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
     bl_idname = "directional.parameterize"
     bl_label = "Seamless Parameterization"
     bl_description = ("Integrate the field into a seamless UV layout (a new UV layer, others untouched): "
@@ -462,16 +550,37 @@ class DIRECTIONAL_OT_parameterize(_MeshOperator, bpy.types.Operator):
     mark_seams: BoolProperty(name="Mark Seams", description="Mark the cut edges as UV seams on the mesh",
                              default=False)
 
-    def run(self, context, core):
-        ob = context.active_object
-        me = ob.data
+    def prepare(self, context, core):
         mesh, bundle, field, poly = self.source_field(context, core)
         if (field.N // 2 if field.N % 2 == 0 else field.N) < 2:
             raise mesh_data.BlenderMeshError("A UV layout needs two independent functions: use N = 3 or more.")
-        groups = core.polygon_groups(bundle, poly)
         scale = 1.0 / (self.spacing * _mean_edge_length(mesh))
-        result = core.seamless_integration(field, scale=scale, integral=self.seamless == 'INTEGER',
-                                           round_singularities=self.round_singularities, groups=groups)
+        integral, round_singularities, pack = self.seamless == 'INTEGER', self.round_singularities, self.pack
+
+        def work(progress):
+            progress(0.05, "integrating the field")
+            groups = core.polygon_groups(bundle, poly)
+            result = core.seamless_integration(field, scale=scale, integral=integral,
+                                               round_singularities=round_singularities, groups=groups)
+            packed = None
+            if pack:
+                import xatlas
+
+                progress(0.8, "packing the charts")
+                atlas = xatlas.Atlas()
+                atlas.add_mesh(result.cut.V.astype(np.float32), result.cut.F.astype(np.uint32),
+                               uvs=result.functions[:, :2].astype(np.float32))
+                options = xatlas.ChartOptions()
+                options.use_input_mesh_uvs = True
+                atlas.generate(options, xatlas.PackOptions())
+                _, indices, uv = atlas[0]
+                packed = uv[indices]
+            return result, packed
+
+        return work, lambda context, output: self.write(context, core, mesh, *output)
+
+    def write(self, context, core, mesh, result, packed):
+        me = context.active_object.data
         tri_loops = np.empty(3 * len(me.loop_triangles), dtype=np.int32)
         me.loop_triangles.foreach_get("loops", tri_loops)
         tri_loops = tri_loops.reshape(-1, 3)
@@ -479,17 +588,8 @@ class DIRECTIONAL_OT_parameterize(_MeshOperator, bpy.types.Operator):
         _write_uv(me, "Directional Seamless", uv, tri_loops)
         e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
         flipped = int(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0))
-        if self.pack:
-            import xatlas
-
-            atlas = xatlas.Atlas()
-            atlas.add_mesh(result.cut.V.astype(np.float32), result.cut.F.astype(np.uint32),
-                           uvs=result.functions[:, :2].astype(np.float32))
-            options = xatlas.ChartOptions()
-            options.use_input_mesh_uvs = True
-            atlas.generate(options, xatlas.PackOptions())
-            _, indices, packed = atlas[0]
-            _write_uv(me, "Directional Packed", packed[indices], tri_loops)
+        if packed is not None:
+            _write_uv(me, "Directional Packed", packed, tri_loops)
         if self.mark_seams:
             seams = mesh_data.edge_flags(me, "use_seam")
             n = len(me.edges)
@@ -507,7 +607,7 @@ class DIRECTIONAL_OT_parameterize(_MeshOperator, bpy.types.Operator):
 
 
 # ------------------------------------------------------------------ quad remesh
-class DIRECTIONAL_OT_quad_remesh(_MeshOperator, bpy.types.Operator):
+class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     bl_idname = "directional.quad_remesh"
     bl_label = "Quad Remesh"
     bl_description = ("Make a field-aligned quad mesh of the active mesh as a new object next to it "
@@ -528,9 +628,7 @@ class DIRECTIONAL_OT_quad_remesh(_MeshOperator, bpy.types.Operator):
     hide_original: BoolProperty(name="Hide Original", description="Hide the original object afterwards",
                                 default=False)
 
-    def run(self, context, core):
-        import time
-
+    def prepare(self, context, core):
         start = time.perf_counter()
         ob = context.active_object
         V, F, _ = mesh_data.read_mesh(ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers)
@@ -540,9 +638,17 @@ class DIRECTIONAL_OT_quad_remesh(_MeshOperator, bpy.types.Operator):
             marked = mesh_data.edge_flags(ob.data, "sharp_edge")
             if marked.any():
                 features = mesh_data.blender_edges_to_core(ob.data, mesh, marked)
-        result = core.quad_remesh(mesh, self.target_faces, sharp_angle=self.sharp_angle if self.use_sharp else None,
-                                  align_boundary=self.align_boundary, curvature_weight=self.curvature_weight,
-                                  feature_edges=features)
+        options = dict(sharp_angle=self.sharp_angle if self.use_sharp else None, align_boundary=self.align_boundary,
+                       curvature_weight=self.curvature_weight, feature_edges=features)
+        target = self.target_faces
+
+        def work(progress):
+            return core.quad_remesh(mesh, target, progress=progress, **options)
+
+        return work, lambda context, result: self.write(context, result, start)
+
+    def write(self, context, result, start):
+        ob = context.active_object
         results.remove_previous(ob, "quad_remesh")
         degrees = np.array([len(f) for f in result.faces])
         data = bpy.data.meshes.new(ob.name + ".quads")

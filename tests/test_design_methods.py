@@ -378,3 +378,29 @@ def test_curl_reduction_with_direction_constraints():
     assert np.min(np.abs(np.angle(raw[faces] / z[:, None])), axis=1).max() < 1e-9
     assert result.max_polycurl[-1] < result.max_polycurl[0] / 20
     assert _is_ccw(raw)
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_long_computations_report_progress_and_stop_when_asked():
+    tb = core.FaceTangentBundle(load_mesh("torus.obj"))
+    start = core.CartesianField.from_raw(tb, core.power_to_raw(core.power_field(tb, 4).data, 4, normalize=True))
+    seen = []
+
+    def stop_after_three(fraction, text):
+        seen.append((fraction, text))
+        if len(seen) == 3:
+            raise _Stop()
+
+    for run in (lambda p: core.reduce_curl(start, 20, progress=p),
+                lambda p: core.conjugate_field(tb, iterations=20, progress=p),
+                lambda p: core.mixed_integer_field(tb, 4, progress=p),
+                lambda p: core.quad_remesh(tb.mesh, 200, progress=p)):
+        seen.clear()
+        with pytest.raises(_Stop):
+            run(stop_after_three)
+        fractions = [f for f, _ in seen]
+        assert fractions == sorted(fractions) and all(0 <= f <= 1 for f in fractions)
+        assert all(text for _, text in seen)

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import core
-from conftest import load_field, load_mesh, two_components
+from conftest import load_mesh, two_components
 
 
 def _random_field(tb, seed=0):

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import core
-from conftest import MESH_FILES, load_mesh, two_components
+from conftest import load_mesh, two_components
 
 BUNDLES = [core.FaceTangentBundle, core.VertexTangentBundle]
 
