@@ -106,7 +106,7 @@ def test_pipeline_on_real_meshes(mesh_name, core):
     assert len(drawing.strokes) > 0
     assert all(len(s.points) >= 2 for s in drawing.strokes)
 
-    for quantity in ("INDEX", "CURL", "SMOOTHNESS", "EFFORT"):
+    for quantity in ("INDEX", "CURL", "SMOOTHNESS", "EFFORT", "POLYCURL", "CONJUGACY"):
         assert run(bpy.ops.directional.show_scalar, ob, quantity=quantity) == {'FINISHED'}
         assert me.color_attributes.active_color.name == "directional_" + quantity.lower()
 
@@ -234,8 +234,12 @@ def test_seamless_uv_layer(mesh_name, core):
     before = geometry_snapshot(ob)
     layers_before = [l.name for l in ob.data.uv_layers]
     assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
-    assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, pack=True) == {'FINISHED'}
+    assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, pack=True, isolines=True) == {'FINISHED'}
     me = ob.data
+    # the grid lines as strokes: many, each with two or more points
+    (isolines,) = _results(ob, "isolines")
+    strokes = isolines.data.layers[0].frames[0].drawing.strokes
+    assert len(strokes) > 10 and all(len(s.points) >= 2 for s in strokes)
     assert [l.name for l in me.uv_layers][:len(layers_before)] == layers_before
     uv = np.empty(2 * len(me.loops), np.float32)
     me.uv_layers["Directional Seamless"].uv.foreach_get("vector", uv)
@@ -325,7 +329,8 @@ def _stored_field(ob, core):
 def test_every_design_method(method, mesh_name, core):
     ob = _make(mesh_name, core)
     before = geometry_snapshot(ob)
-    kwargs = dict(method=method, N=4, iterations=10, align_by_angle=True, sharp_angle=math.radians(40))
+    kwargs = dict(method=method, N=4, iterations=60 if method == "CONJUGATE" else 10, align_by_angle=True,
+                  sharp_angle=math.radians(40))
     if method == "FRAME":
         kwargs["align_curvature"] = True
     assert run(bpy.ops.directional.design_field, ob, **kwargs) == {'FINISHED'}
@@ -334,6 +339,11 @@ def test_every_design_method(method, mesh_name, core):
     assert matched.sing_indices.sum() + matched.boundary_indices.sum() == 4 * mesh.euler_characteristic
     assert geometry_snapshot(ob) == before
     assert run(bpy.ops.directional.show_singularities, ob) == {'FINISHED'}
+    if method == "CONJUGATE" and mesh_name == "torus":  # Suzanne's many sharp-edge faces stay as constrained
+        assert run(bpy.ops.directional.show_scalar, ob, quantity='CONJUGACY') == {'FINISHED'}
+        values = np.empty(len(ob.data.polygons), np.float32)
+        ob.data.attributes["directional_conjugacy_value"].data.foreach_get("value", values)
+        assert np.median(values) < 0.05, np.median(values)
 
 
 def test_curl_reduced_field_is_more_integrable_than_the_power_field(core):

@@ -549,6 +549,8 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                                                         "square (xatlas), for baking", default=False)
     mark_seams: BoolProperty(name="Mark Seams", description="Mark the cut edges as UV seams on the mesh",
                              default=False)
+    isolines: BoolProperty(name="Isolines as Strokes",
+                           description="Also draw the integer grid lines as a new grease-pencil object", default=False)
 
     def prepare(self, context, core):
         mesh, bundle, field, poly = self.source_field(context, core)
@@ -575,11 +577,17 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                 atlas.generate(options, xatlas.PackOptions())
                 _, indices, uv = atlas[0]
                 packed = uv[indices]
-            return result, packed
+            lines = None
+            if draw_isolines:
+                progress(0.9, "tracing the grid lines")
+                lines = [core.isoline_polylines(result.cut.V, result.cut.F, result.functions[:, k])
+                         for k in range(2)]
+            return result, packed, lines
 
+        draw_isolines = self.isolines
         return work, lambda context, output: self.write(context, core, mesh, *output)
 
-    def write(self, context, core, mesh, result, packed):
+    def write(self, context, core, mesh, result, packed, lines):
         me = context.active_object.data
         tri_loops = np.empty(3 * len(me.loop_triangles), dtype=np.int32)
         me.loop_triangles.foreach_get("loops", tri_loops)
@@ -600,6 +608,14 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             key = np.minimum(ev[0::2], ev[1::2]).astype(np.int64) * nV + np.maximum(ev[0::2], ev[1::2])
             cut_key = np.minimum(cut[:, 0], cut[:, 1]) * nV + np.maximum(cut[:, 0], cut[:, 1])
             me.edges.foreach_set("use_seam", seams | np.isin(key, cut_key))
+        ob = context.active_object
+        if lines is not None:
+            results.remove_previous(ob, "isolines")
+            colors = core.direction_colors(4)  # the two families as the field's first two directions
+            strokes = lines[0] + lines[1]
+            rgb = np.repeat(colors[:2], [len(lines[0]), len(lines[1])], axis=0)
+            data = results.new_strokes(ob.name + ".isolines", strokes, rgb, 0.03 * _mean_edge_length(mesh))
+            results.link_result(context, ob, "isolines", data, ob.name + ".isolines")
         kind = "fully" if result.integral else "rotationally"
         self.report({'INFO'}, f"UV layer 'Directional Seamless' ({kind} seamless, {len(result.cut_edges)} cut edges, "
                               f"{flipped} flipped triangles, {result.solves} solves).")
@@ -673,6 +689,9 @@ SCALARS = [
     ('CURL', "Curl", "Largest curl of the matched vectors across the face's edges (per face)"),
     ('SMOOTHNESS', "Smoothness Energy", "Dirichlet energy of the power field around each face (per face)"),
     ('EFFORT', "Effort", "Mean absolute matching effort across the face's edges (per face)"),
+    ('POLYCURL', "PolyCurl", "Largest PolyCurl across the face's edges: how far from integrable (per face)"),
+    ('CONJUGACY', "Conjugacy Error", "|u^T S v| / (|S| |u| |v|) of the first two directions, S the shape operator; "
+                                     "0 where they are conjugate (4-fields, per face)"),
 ]
 
 
@@ -697,8 +716,12 @@ class DIRECTIONAL_OT_show_scalar(_MeshOperator, bpy.types.Operator):
             results.set_color_attribute(ob.data, name, core.scalar_colors(values, "coolwarm"), 'POINT')
             self.report({'INFO'}, "Singularity index per vertex.")
             return {'FINISHED'}
+        if self.quantity == 'CONJUGACY' and field.N != 4:
+            raise mesh_data.BlenderMeshError("Conjugacy is defined for 4-fields (two directions and their opposites).")
         if self.quantity == 'CURL':
             per_adjacency = np.abs(core.curl(matched)).max(axis=1)
+        elif self.quantity == 'POLYCURL':
+            per_adjacency = core.polycurl(field)
         elif self.quantity == 'EFFORT':
             per_adjacency = np.abs(matched.effort)
         else:
@@ -706,10 +729,12 @@ class DIRECTIONAL_OT_show_scalar(_MeshOperator, bpy.types.Operator):
             c = bundle.connection ** field.N
             f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
             per_adjacency = bundle.connection_weights * np.abs(power[g] - c * power[f]) ** 2
-        reduce = np.maximum if self.quantity == 'CURL' else np.add
+        reduce = np.maximum if self.quantity in ('CURL', 'POLYCURL') else np.add
         per_face = np.zeros(bundle.n_spaces)
         for side in (0, 1):
             reduce.at(per_face, bundle.adjacency[:, side], per_adjacency)
+        if self.quantity == 'CONJUGACY':
+            per_face = core.conjugacy_error(field)
         if self.quantity == 'EFFORT':
             per_face /= np.maximum(np.bincount(bundle.adjacency.ravel(), minlength=bundle.n_spaces), 1)
         per_polygon = np.zeros(len(ob.data.polygons))

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 import core
-from conftest import load_field
+from conftest import load_field, load_mesh
 
 
 @pytest.mark.parametrize("name", ["bumpy.rawfield", "vase-7.rawfield", "train-station-5.rawfield"])
@@ -77,3 +77,30 @@ def test_colors():
         assert core.scalar_colors(np.array([0.0, np.nan, 1.0]), cmap).shape == (3, 3)
     d = core.direction_colors(4)
     assert len({tuple(x) for x in d.round(3)}) == 4
+
+
+def test_isoline_polylines_lie_on_levels_and_close_on_a_torus():
+    mesh = load_mesh("torus.obj")
+    lines = core.isoline_polylines(mesh.V, mesh.F, mesh.V[:, 2], spacing=0.1)
+    assert len(lines) > 4
+    for line in lines:
+        level = line[:, 2] / 0.1
+        assert np.abs(level - np.rint(level)).max() < 1e-6
+        assert np.ptp(np.rint(level)) == 0  # one level per polyline
+        assert np.allclose(line[0], line[-1])  # horizontal slices of a torus are closed
+    # each level of z on the torus is one or two circles
+    levels = np.unique(np.rint([line[0, 2] / 0.1 for line in lines]))
+    assert len(lines) <= 2 * len(levels)
+
+
+def test_isoline_polylines_of_a_parameterization_are_open_on_the_cut():
+    field = load_field("vase-4.rawfield")
+    result = core.seamless_integration(field, scale=8.0)
+    lines = core.isoline_polylines(result.cut.V, result.cut.F, result.functions[:, 0])
+    assert lines and all(len(line) >= 2 for line in lines)
+    total = sum(len(line) - 1 for line in lines)
+    # every triangle crossing a level contributes one segment
+    f = result.functions[:, 0]
+    f = np.where(np.abs(f - np.rint(f)) < 1e-9, f + 1e-9, f)[result.cut.F]  # levels miss vertices
+    crossings = np.floor(f.max(axis=1)) - np.ceil(f.min(axis=1)) + 1
+    assert total == int(np.maximum(crossings, 0).sum())
