@@ -474,3 +474,22 @@ def test_long_operators_run_as_cancellable_jobs(extension, core):
         assert bpy.ops.directional.quad_remesh('INVOKE_DEFAULT', target_faces=300) == {'FINISHED'}
         assert bpy.ops.directional.design_field('INVOKE_DEFAULT', method='CURL_REDUCED', iterations=5) == {'FINISHED'}
         assert bpy.ops.directional.parameterize('INVOKE_DEFAULT') == {'FINISHED'}
+
+
+def test_quad_remesh_with_symmetry_guides_and_adaptive_density(core):
+    ob = _suzanne()
+    with bpy.context.temp_override(active_object=ob, object=ob):
+        bpy.ops.object.modifier_add(type='SUBSURF')
+    ob.modifiers[-1].levels = 1
+    before = geometry_snapshot(ob)
+    t = np.linspace(-0.4, 0.4, 40)
+    guide = _stroke_object("brow", np.stack([t, np.full_like(t, -0.85), np.full_like(t, 0.3)], 1))
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=800, symmetry='X', adaptive=0.5,
+               align_strokes=True, guide_object=guide.name) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    V, T, _ = arrays(quads)
+    core.TriMesh(V, T)  # a valid, consistently oriented surface (raises otherwise)
+    assert len(quads.data.polygons) > 300
+    assert geometry_snapshot(ob) == before
+    with pytest.raises(RuntimeError, match="not mirror-symmetric"):
+        run(bpy.ops.directional.quad_remesh, ob, target_faces=800, symmetry='Z')

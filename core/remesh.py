@@ -12,6 +12,7 @@ from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .power_field import power_field
 from .seamless import seamless_integration
+from .symmetry import mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle
 
 
@@ -33,8 +34,34 @@ class QuadRemesh:
     times: dict
 
 
+def curvature_density(mesh, bundle, adaptive, smoothing=10):
+    """(nF,) float64 per-face density multiplier for adaptive quads.
+
+    The curvature magnitude ``sqrt(k1^2 + k2^2)`` per face, smoothed by ``smoothing``
+    rounds of averaging with the neighbours, gives ``d = (c / mean c) ** adaptive``
+    (clipped to [1/4, 4]), scaled so that ``sum(A d^2) = sum(A)``: the quad count stays.
+    """
+    if not 0 <= adaptive <= 1:
+        raise FieldError("The adaptive density must be between 0 and 1.")
+    pc = principal_curvature(bundle)
+    c = np.sqrt(pc.k_max ** 2 + pc.k_min ** 2)
+    adj = bundle.adjacency
+    n = bundle.n_spaces
+    counts = 1 + np.bincount(adj.ravel(), minlength=n)
+    for _ in range(smoothing):
+        total = c.copy()
+        np.add.at(total, adj[:, 0], c[adj[:, 1]])
+        np.add.at(total, adj[:, 1], c[adj[:, 0]])
+        c = total / counts
+    area = mesh.face_areas
+    mean = np.sum(area * c) / area.sum()
+    d = np.clip((np.maximum(c, 1e-12 * mean) / mean) ** adaptive, 0.25, 4.0)
+    return d / np.sqrt(np.sum(area * d ** 2) / area.sum())
+
+
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
-                feature_edges=None, progress=None):
+                feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
+                progress=None):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     Parameters
@@ -49,6 +76,15 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         Soft alignment to principal curvature directions (0: off).
     feature_edges : (nE,) bool, optional
         More edges to follow (e.g. the user's marked edges).
+    guide_faces, guide_directions : (k,) int64 and (k, 3) float, optional
+        More directions to follow exactly, e.g. from :func:`stroke_constraints`.
+    symmetry : (point, normal), optional
+        A mirror plane of the mesh: the field is made mirror-symmetric (the quads follow
+        it; the integer grid itself is not forced to be symmetric). Not combined with
+        curvature alignment.
+    adaptive : float in [0, 1]
+        How much the quad size follows curvature: 0 uniform, 1 quads shrink in
+        proportion to the (smoothed) curvature, at the same total count.
     progress : callable(fraction, text), optional
         Called before every stage; an exception it raises stops the remeshing.
 
@@ -72,17 +108,25 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         chosen |= mesh.is_boundary_edge
     if feature_edges is not None:
         chosen |= np.asarray(feature_edges, dtype=bool)
-    if curvature_weight > 0:
+    f_e, d_e = edge_constraints(mesh, chosen) if chosen.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
+    if guide_faces is not None and len(guide_faces):
+        guide_faces = np.asarray(guide_faces, dtype=np.int64)
+        keep = ~np.isin(f_e, guide_faces)
+        f_e = np.r_[f_e[keep], guide_faces]
+        d_e = np.r_[d_e[keep], np.asarray(guide_directions, dtype=np.float64).reshape(-1, 3)]
+    if symmetry is not None:
+        if curvature_weight > 0:
+            raise FieldError("Symmetric remeshing does not take curvature alignment.")
+        mirror = mirror_symmetry(bundle, symmetry[0], symmetry[1], tolerance=1e-3 * mesh.bounding_box_diagonal)
+        field = symmetric_power_field(bundle, 4, mirror, f_e, d_e)
+    elif curvature_weight > 0:
         pc = principal_curvature(bundle)
         faces = np.arange(bundle.n_spaces)
         directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
-        if chosen.any():
-            f_e, d_e = edge_constraints(mesh, chosen)
-            directions[f_e] = bundle.to_intrinsic(f_e, d_e)
-            weights[f_e] = 1e3
+        directions[f_e] = bundle.to_intrinsic(f_e, d_e)
+        weights[f_e] = 1e3
         field = power_field(bundle, 4, faces, directions, hard=False, weights=weights)
-    elif chosen.any():
-        f_e, d_e = edge_constraints(mesh, chosen)
+    elif len(f_e):
         field = power_field(bundle, 4, f_e, d_e)
     else:
         field = power_field(bundle, 4)
@@ -92,14 +136,15 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     t = time.perf_counter()
     report(0.2, "integrating")
     spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
+    density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
     pure = True
     try:
-        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=True)
+        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=True, density=density)
         pure = integration.unrounded_singularities == 0
     except DirectionalError:
         integration, pure = None, False
     if integration is None:
-        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=False)
+        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=False, density=density)
     times["integration"] = time.perf_counter() - t
 
     t = time.perf_counter()

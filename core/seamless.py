@@ -234,7 +234,7 @@ def _round_to_integers(system, x, stages, rounding):
 
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
-                         rounding="batch", groups=None):
+                         rounding="batch", groups=None, lengths=False, density=None):
     """Integrate a face-based N-field into seamless functions on its cut mesh.
 
     Parameters
@@ -255,6 +255,11 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         does; "batch" fixes the nearest quarter of the remaining ones per solve.
     groups : PolygonGroups, optional
         Keep the mesh uncut inside polygons, so every polygon corner has one value.
+    lengths : bool
+        Follow the field's vector lengths (relative to their mean) instead of unit
+        gradients: frame fields give rectangles, curl-reduced fields stay integrable.
+    density : (nF,) float, optional
+        Per-face multiplier of the gradient lengths (2: twice as many isolines there).
 
     Returns
     -------
@@ -289,7 +294,16 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
 
     raw = combed.raw
     length = np.abs(raw)
-    target = scale * np.divide(raw, length, out=np.zeros_like(raw), where=length > 0)
+    if lengths:
+        mean = np.sqrt(np.sum(bundle.masses[:, None] * length ** 2) / (N * bundle.masses.sum()))
+        target = scale * raw / mean
+    else:
+        target = scale * np.divide(raw, length, out=np.zeros_like(raw), where=length > 0)
+    if density is not None:
+        density = np.asarray(density, dtype=np.float64).ravel()
+        if density.shape != (nF,) or np.any(~np.isfinite(density)) or np.any(density <= 0):
+            raise FieldError(f"The density needs one positive value per face ({nF}).")
+        target = target * density[:, None]
     G = cut_bundle.gradient_matrix()
     mass2 = np.repeat(bundle.masses, 2)
     L = (G.T @ sp.diags(mass2) @ G).tocsr()

@@ -549,6 +549,10 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                                                         "square (xatlas), for baking", default=False)
     mark_seams: BoolProperty(name="Mark Seams", description="Mark the cut edges as UV seams on the mesh",
                              default=False)
+    use_lengths: BoolProperty(name="Follow Field Lengths",
+                              description="Let the field's vector lengths set the local grid size (frame, "
+                                          "curl-reduced, conjugate and PolyVector fields keep theirs); off: a "
+                                          "uniform grid", default=True)
     isolines: BoolProperty(name="Isolines as Strokes",
                            description="Also draw the integer grid lines as a new grease-pencil object", default=False)
 
@@ -558,12 +562,14 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             raise mesh_data.BlenderMeshError("A UV layout needs two independent functions: use N = 3 or more.")
         scale = 1.0 / (self.spacing * _mean_edge_length(mesh))
         integral, round_singularities, pack = self.seamless == 'INTEGER', self.round_singularities, self.pack
+        lengths = self.use_lengths
 
         def work(progress):
             progress(0.05, "integrating the field")
             groups = core.polygon_groups(bundle, poly)
             result = core.seamless_integration(field, scale=scale, integral=integral,
-                                               round_singularities=round_singularities, groups=groups)
+                                               round_singularities=round_singularities, groups=groups,
+                                               lengths=lengths)
             packed = None
             if pack:
                 import xatlas
@@ -643,6 +649,20 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
                                 default=True)
     hide_original: BoolProperty(name="Hide Original", description="Hide the original object afterwards",
                                 default=False)
+    adaptive: FloatProperty(name="Adaptive Density", description="How much smaller the quads get where the "
+                                                                 "surface bends (0: uniform)",
+                            default=0.0, min=0.0, max=1.0, subtype='FACTOR')
+    symmetry: EnumProperty(
+        name="Symmetry", description="Mirror-symmetric field about a plane through the object's origin "
+                                     "(the mesh must be symmetric)",
+        items=[('NONE', "None", "No symmetry"), ('X', "X", "Mirror across the local YZ plane"),
+               ('Y', "Y", "Mirror across the local XZ plane"), ('Z', "Z", "Mirror across the local XY plane")],
+        default='NONE')
+    align_strokes: BoolProperty(name="Guide Strokes", description="Follow strokes drawn on the mesh "
+                                                                  "(a grease-pencil object, or the annotations)",
+                                default=False)
+    guide_object: StringProperty(name="Guide Object", description="Grease-pencil object whose strokes guide the "
+                                                                  "quads; empty: the scene's annotations", default="")
 
     def prepare(self, context, core):
         start = time.perf_counter()
@@ -654,8 +674,15 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
             marked = mesh_data.edge_flags(ob.data, "sharp_edge")
             if marked.any():
                 features = mesh_data.blender_edges_to_core(ob.data, mesh, marked)
+        guide_faces = guide_directions = None
+        if self.align_strokes:
+            guide_faces, guide_directions = core.stroke_constraints(mesh, guide_strokes(context, ob, self.guide_object))
+        symmetry = None
+        if self.symmetry != 'NONE':
+            symmetry = (np.zeros(3), np.eye(3)["XYZ".index(self.symmetry)])
         options = dict(sharp_angle=self.sharp_angle if self.use_sharp else None, align_boundary=self.align_boundary,
-                       curvature_weight=self.curvature_weight, feature_edges=features)
+                       curvature_weight=self.curvature_weight, feature_edges=features, guide_faces=guide_faces,
+                       guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive)
         target = self.target_faces
 
         def work(progress):

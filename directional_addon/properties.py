@@ -86,6 +86,9 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                               default=2000, min=8, max=1_000_000)
     remesh_curvature: FloatProperty(name="Curvature", description="Soft alignment to principal curvature (0: off)",
                                     default=0.0, min=0.0, max=100.0)
+    remesh_adaptive: FloatProperty(name="Adaptive Density",
+                                   description="How much smaller the quads get where the surface bends (0: uniform)",
+                                   default=0.0, min=0.0, max=1.0, subtype='FACTOR')
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
     streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",

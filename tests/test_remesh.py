@@ -49,3 +49,63 @@ def test_quality_of_a_perfect_grid():
     assert q.mean_angle_deviation < 1e-9 and q.min_scaled_jacobian > 1 - 1e-12
     assert q.hausdorff_symmetric < 0.02 and q.flipped_faces == 0 and q.manifold
     assert q.euler_characteristic == 1 and q.boundary_loops == 1
+
+
+def _quad_centres_and_areas(result):
+    faces = [f for f in result.faces if len(f) == 4]
+    quads = np.array(faces)
+    V = result.V
+    centre = V[quads].mean(axis=1)
+    area = 0.5 * np.linalg.norm(np.cross(V[quads[:, 2]] - V[quads[:, 0]], V[quads[:, 3]] - V[quads[:, 1]]), axis=1)
+    return centre, area, quads
+
+
+def test_adaptive_density_puts_smaller_quads_where_the_surface_bends():
+    from scipy.spatial import cKDTree
+
+    mesh = load_mesh("bumpy.off")
+    density = core.curvature_density(mesh, core.FaceTangentBundle(mesh), 1.0)
+    area = mesh.face_areas
+    assert np.sum(area * density ** 2) == pytest.approx(area.sum())
+    ratios = []
+    for adaptive in (0.0, 1.0):
+        centre, quad_area, _ = _quad_centres_and_areas(core.quad_remesh(mesh, 1500, adaptive=adaptive))
+        _, near = cKDTree(mesh.barycenters).query(centre)
+        curved = density[near] > np.percentile(density, 75)
+        flat = density[near] < np.percentile(density, 25)
+        ratios.append(quad_area[curved].mean() / quad_area[flat].mean())
+    assert ratios[1] < ratios[0] / 1.5
+
+
+def test_guide_directions_are_followed_by_the_quads():
+    from scipy.spatial import cKDTree
+
+    mesh = load_mesh("torus.obj")
+    # a stroke around the torus's outer equator (the shared torus lies in the xz plane)
+    axis = np.argmin(np.ptp(mesh.V, axis=0))
+    plane = [k for k in range(3) if k != axis]
+    radius = np.abs(mesh.V[:, plane]).max()
+    t = np.linspace(0, 2 * np.pi, 400)
+    stroke = np.zeros((t.size, 3))
+    stroke[:, plane[0]], stroke[:, plane[1]] = radius * np.cos(t), radius * np.sin(t)
+    faces, directions = core.stroke_constraints(mesh, [stroke])
+    result = core.quad_remesh(mesh, 600, guide_faces=faces, guide_directions=directions)
+    centre, _, quads = _quad_centres_and_areas(result)
+    _, near = cKDTree(mesh.barycenters).query(centre)
+    guided = np.isin(near, faces)
+    assert guided.sum() > 5
+    edge = result.V[quads[:, 1]] - result.V[quads[:, 0]]
+    edge /= np.linalg.norm(edge, axis=1, keepdims=True)
+    local = directions[np.searchsorted(faces, near[guided])]
+    cos = np.abs(np.einsum("ij,ij->i", edge[guided], local))
+    # one of the quad's edge directions runs along the stroke: cos near 1 or near 0
+    assert np.median(np.minimum(cos, np.sqrt(1 - cos ** 2))) < 0.15
+
+
+def test_symmetric_remesh_is_valid_and_refuses_a_wrong_plane():
+    mesh = load_mesh("bumpy.off")
+    result = core.quad_remesh(mesh, 800, symmetry=([0, 0, 0], [1, 0, 0]))
+    quality = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
+    assert quality.manifold and quality.euler_characteristic == mesh.euler_characteristic
+    with pytest.raises(core.FieldError, match="not mirror-symmetric"):
+        core.quad_remesh(mesh, 800, symmetry=([0, 0, 0], [0.3, 1, 0]))
