@@ -52,8 +52,10 @@ def _smallest_eigenvector(L, masses):
         return np.ones(n, dtype=dtype)
     M = sp.diags(masses).tocsc()
     shift = 1e-8 * abs(L.diagonal()).mean() / masses.mean()
-    lu = factorize(L + shift * M)
-    op = spla.LinearOperator(L.shape, matvec=lu.solve, dtype=dtype)
+    # shift-invert needs the solves only to about the eigensolver's tolerance: a
+    # single-precision factorization, unrefined, is enough and twice as cheap
+    lu = factorize(L + shift * M, single_precision=True)
+    op = spla.LinearOperator(L.shape, matvec=lambda x: lu.solve(x, refine=False), dtype=dtype)
     start = np.ones(n, dtype=dtype)
     # a tolerance far below what a direction field needs: 21 solves instead of 31 on a
     # 64k-face mesh (a shorter Lanczos basis, ncv=8, saves 4 more but can converge to the

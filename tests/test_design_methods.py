@@ -404,3 +404,29 @@ def test_long_computations_report_progress_and_stop_when_asked():
         fractions = [f for f, _ in seen]
         assert fractions == sorted(fractions) and all(0 <= f <= 1 for f in fractions)
         assert all(text for _, text in seen)
+
+
+@pytest.mark.parametrize("name", ["bumpy.off", "torus.obj", "vase.off"])
+def test_methods_on_the_vertex_bundle(name):
+    mesh = load_mesh(name)
+    vb = core.VertexTangentBundle(mesh)
+    spaces, vectors = _random_constraints(vb.n_spaces, 5, 9)
+    frames = np.stack([vectors, 1.5j * vectors], axis=1)
+    for field in (core.polyvector_field(vb, 4, spaces, vectors),
+                  core.mixed_integer_field(vb, 4, spaces, vectors).field,
+                  core.frame_field(vb, spaces, frames).field):
+        assert _poincare_hopf(field, mesh)
+        raw = field.raw[spaces]
+        assert np.min(np.abs(np.angle(raw / vectors[:, None])), axis=1).max() < 1e-9
+    for method in (core.reduce_curl, core.conjugate_field):
+        with pytest.raises(core.FieldError, match="face-based"):
+            method(core.polyvector_field(vb, 4, spaces, vectors).to_raw() if method is core.reduce_curl else vb)
+
+
+def test_symmetric_field_on_the_vertex_bundle():
+    bumpy = load_mesh("bumpy.off")
+    mirrored = bumpy.V * [-1, 1, 1]
+    _, partner = cKDTree(bumpy.V).query(mirrored)
+    vb = core.VertexTangentBundle(core.TriMesh(0.5 * (bumpy.V + mirrored[partner]), bumpy.F))
+    symmetry = core.mirror_symmetry(vb, [0, 0, 0], [1, 0, 0])
+    assert _symmetry_error(core.symmetric_power_field(vb, 4, symmetry), symmetry) < 1e-6
