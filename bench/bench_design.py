@@ -36,13 +36,14 @@ def main(max_faces=1_100_000):
             mesh = core.TriMesh(V, F)
             tb = core.FaceTangentBundle(mesh)
             L = core.connection_laplacian(tb, 4)
-            floor, _ = timed(lambda: factorize(L))
+            floor, _ = timed(lambda: factorize(L, single_precision=False))
             rng = np.random.default_rng(0)
             spaces = rng.choice(tb.n_spaces, 20, replace=False)
             hard, _ = timed(lambda: core.power_field(tb, 4, spaces, np.exp(1j * rng.uniform(0, 6, 20))))
             free, _ = timed(lambda: core.power_field(tb, 4))
             # PolyVector (N = 4, sign-symmetric: coefficients of degree 4 and 2 per face)
-            pv_floor, _ = timed(lambda: factorize(_interleave([L, core.connection_laplacian(tb, 2)], tb.n_spaces)))
+            pv_floor, _ = timed(lambda: factorize(_interleave([L, core.connection_laplacian(tb, 2)], tb.n_spaces),
+                                                  single_precision=False))
             pv, _ = timed(lambda: core.polyvector_field(tb, 4, spaces, np.exp(1j * rng.uniform(0, 6, 20))))
             # index prescription: eight +1/4 singularities (the knight is a sphere), and
             # the factorization of H W^-1 H^T it needs
@@ -51,7 +52,7 @@ def main(max_faces=1_100_000):
             ip, _ = timed(lambda: core.index_prescription(tb, 4, vertices, np.ones(8, dtype=int)))
             rows_kept = np.setdiff1d(np.arange(tb.n_cycles), solver._dependent)
             Hr = tb.cycles.tocsr()[rows_kept]
-            ip_floor, _ = timed(lambda: factorize(Hr @ sp.diags(solver._w_inv) @ Hr.T))
+            ip_floor, _ = timed(lambda: factorize(Hr @ sp.diags(solver._w_inv) @ Hr.T, single_precision=False))
             rows.append((len(F), floor, hard, free, pv_floor, pv, ip_floor, ip))
         V, F, dummy = midpoint_subdivide(V, F, dummy)
     print("\nField design on decimated-knight subdivided (face bundle, N = 4); ratio = time / floor")

@@ -33,7 +33,7 @@ from .field_io import (
     write_raw_field,
     write_singularities,
 )
-from .matching import curl, curl_matching, effort_to_indices, principal_matching
+from .matching import curl, curl_matching, effort_to_indices, principal_matching, with_matching
 from .hodge import (
     HodgeDecomposition,
     HodgeSolver,
@@ -73,6 +73,7 @@ from .representations import (
 from .sampling import poisson_disk_select, sample_poisson_disk, sample_uniform
 from .seamless import SeamlessIntegration, seamless_integration, sign_symmetry, triangular_symmetry
 from .streamlines import Streamlines, trace_streamlines
+from .subdivision import SubdividedField, loop_matrix, subdivide_field, subdivide_integration
 from .symmetry import MirrorSymmetry, mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle, TangentBundle
 from .trimesh import TriMesh

@@ -4,8 +4,8 @@ for architectural geometry"; the PolyVector form of Diamanti et al. 2014).
 Two tangent vectors u, v are conjugate when ``u^T S v = 0`` for the shape operator S.
 A 2^2 PolyVector (N = 4 with sign symmetry, roots ``u, v, -u, -v``) is deformed toward
 the nearest conjugate field by alternating a local step, the closest conjugate pair in
-every face, and a global step, the smoothest PolyVector near those pairs, with the
-weight of "near" growing every iteration.
+every face (normalised to unit vectors), and a global step, the smoothest PolyVector
+near those pairs, with the weight of "near" growing every iteration.
 """
 
 from dataclasses import dataclass
@@ -149,6 +149,9 @@ def conjugate_field(bundle, hard_spaces=(), hard_vectors=None, start=None, itera
             progress(i / iterations, f"conjugate field, iteration {i + 1}")
         u, v = _pair(field)
         pu, pv = closest_conjugate_pair(u, v, S)
+        # conjugacy is about directions: unit targets keep the field away from collapsing
+        # root pairs (a PolyVector can pass through u = 0 between constraints)
+        pu, pv = pu / np.maximum(np.abs(pu), 1e-300), pv / np.maximum(np.abs(pv), 1e-300)
         pu, pv = np.where(fixed, u, pu), np.where(fixed, v, pv)
         target = raw_to_polyvector(np.stack([pu, pv, -pu, -pv], axis=1))
         solver = PolyVectorSolver(bundle, 4, hard_spaces, hard_vectors, sign_symmetric=True, proximity=weight)

@@ -4,7 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .errors import UnsupportedError
+from .errors import FieldError, UnsupportedError
 
 
 def _wrap(angle):
@@ -50,6 +50,15 @@ def _with_matching(field, matching, effort):
         sing_local_cycles=bundle.local_cycle_elements[singular],
         sing_indices=local[singular],
     )
+
+
+def with_matching(field, matching):
+    """The field with a given matching (nA,) int64 attached, and the effort, cycle indices
+    and singularities that follow from it (as :func:`principal_matching` does for its own)."""
+    matching = np.asarray(matching, dtype=np.int64).ravel()
+    if matching.shape != (len(field.bundle.adjacency),):
+        raise FieldError(f"Expected one matching per adjacency ({len(field.bundle.adjacency)}).")
+    return _with_matching(field, matching % field.N, _effort_for(*_angles(field), matching % field.N))
 
 
 def principal_matching(field):

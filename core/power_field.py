@@ -56,12 +56,18 @@ def _smallest_eigenvector(L, masses):
     # single-precision factorization, unrefined, is enough and twice as cheap
     lu = factorize(L + shift * M, single_precision=True)
     op = spla.LinearOperator(L.shape, matvec=lambda x: lu.solve(x, refine=False), dtype=dtype)
-    start = np.ones(n, dtype=dtype)
-    # a tolerance far below what a direction field needs: 21 solves instead of 31 on a
-    # 64k-face mesh (a shorter Lanczos basis, ncv=8, saves 4 more but can converge to the
-    # second eigenvector)
-    _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start, tol=1e-6)
+    # a tolerance far below what a direction field needs and a short Lanczos basis (17
+    # solves instead of 31 on a 64k-face mesh); a random start, since on a symmetric mesh
+    # a constant one can be orthogonal to the smallest eigenvector
+    rng = np.random.default_rng(0)
+    start = rng.normal(size=n) + (1j * rng.normal(size=n) if dtype == np.complex128 else 0.0)
+    _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start, ncv=min(8, n - 1), tol=1e-6)
     y = vec[:, 0]
+    if dtype == np.complex128:  # a fixed phase: the first space's power is real and positive
+        first = np.flatnonzero(np.abs(y) > 1e-8 * np.abs(y).max())[0]
+        y = y * (np.conj(y[first]) / np.abs(y[first]))
+    else:
+        y = y * np.sign(y[np.argmax(np.abs(y) > 1e-8 * np.abs(y).max())])
     return y * np.sqrt(masses.sum() / np.real(np.vdot(y, masses * y)))
 
 
