@@ -3,10 +3,14 @@ factorization of a system of the same size and sparsity (the floor it cannot bea
 measured in the same run, on ~10k, ~100k and ~1M faces (decimated-knight subdivided).
 
 Usage: python bench/bench_design.py [max_faces]
+
+Each method's peak memory at the largest size is measured in a process of its own
+(``bench_design.py --memory METHOD FACES``), after the mesh and bundle are built.
 """
 
 import os
 import resource
+import subprocess
 import sys
 import time
 
@@ -61,11 +65,48 @@ def main(max_faces=1_100_000):
     for n, floor, hard, free, pv_floor, pv, ip_floor, ip in rows:
         print(f"{n:>10,}{floor:>8.3f}s{hard:>14.3f}s{hard / floor:>7.2f}{free:>14.3f}s{free / floor:>7.2f}"
               f"{pv_floor:>9.3f}s{pv:>11.3f}s{pv / pv_floor:>7.2f}{ip_floor:>9.3f}s{ip:>13.3f}s{ip / ip_floor:>7.2f}")
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2
-    print(f"peak RSS {peak:.2f} GB")
+    largest = rows[-1][0]
+    print(f"\npeak memory of each method at {largest:,} faces, in a process of its own (mesh and bundle included)")
+    for method in METHODS:
+        out = subprocess.run([sys.executable, __file__, "--memory", method, str(largest)], capture_output=True,
+                             text=True, check=True).stdout.split()
+        print(f"{method:>24}: {float(out[0]):.2f} GB (mesh and bundle alone {float(out[1]):.2f} GB)")
     print("targets (issue 3): power field and index prescription within 2x of their floor, "
           "PolyVector within 3x; memory under 4 GB at 1M faces")
 
 
+METHODS = ["power (20 hard)", "power (optimal)", "PolyVector (20 hard)", "index prescription"]
+
+
+def knight(faces):
+    pm = core.read_mesh(os.path.join(DATA, "decimated-knight.off"))
+    V, F = pm.V, pm.F
+    dummy = np.zeros((len(F), 1, 3))
+    while len(F) < faces:
+        V, F, dummy = midpoint_subdivide(V, F, dummy)
+    return V, F
+
+
+def memory(method, faces):
+    """Print the peak RSS (GB) of one method, and that before it ran."""
+    V, F = knight(faces)
+    tb = core.FaceTangentBundle(core.TriMesh(V, F))
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2
+    rng = np.random.default_rng(0)
+    spaces, directions = rng.choice(tb.n_spaces, 20, replace=False), np.exp(1j * rng.uniform(0, 6, 20))
+    if method == "power (20 hard)":
+        core.power_field(tb, 4, spaces, directions)
+    elif method == "power (optimal)":
+        core.power_field(tb, 4)
+    elif method == "PolyVector (20 hard)":
+        core.polyvector_field(tb, 4, spaces, directions)
+    else:
+        core.index_prescription(tb, 4, rng.choice(len(V), 8, replace=False), np.ones(8, dtype=int))
+    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2, before)
+
+
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 1_100_000)
+    if len(sys.argv) > 1 and sys.argv[1] == "--memory":
+        memory(sys.argv[2], int(sys.argv[3]))
+    else:
+        main(int(sys.argv[1]) if len(sys.argv) > 1 else 1_100_000)
