@@ -58,6 +58,7 @@ class SeamlessIntegration:
                                        all share one factorization).
     unrounded_singularities : int      singular values that could not be made integral
                                        together with the others (round_singularities).
+    flipped : int                      faces where the map (f0, f1) folds over (0 for n = 1).
     """
 
     cut: object
@@ -70,6 +71,7 @@ class SeamlessIntegration:
     energy: float
     solves: int
     unrounded_singularities: int = 0
+    flipped: int = 0
 
     @property
     def N_functions(self):
@@ -306,12 +308,12 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         target = target * density[:, None]
     G = cut_bundle.gradient_matrix()
     mass2 = np.repeat(bundle.masses, 2)
-    L = (G.T @ sp.diags(mass2) @ G).tocsr()
-    A = sp.kron(L, U.T @ U, format="csr")
     interleaved = np.empty((2 * nF, N))
     interleaved[0::2], interleaved[1::2] = target.real, target.imag
-    Bk = G.T @ (mass2[:, None] * interleaved)  # (nVc, N)
-    b = (Bk @ U).ravel()
+
+    L = (G.T @ sp.diags(mass2) @ G).tocsr()
+    A = sp.kron(L, U.T @ U, format="csr")
+    b = ((G.T @ (mass2[:, None] * interleaved)) @ U).ravel()
 
     # seam constraints along every inner cut edge
     edge_to_adj = np.full(mesh.n_edges, -1, dtype=np.int64)
@@ -380,5 +382,13 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     residual = G @ (f @ U.T) - interleaved
     energy = float(np.sum(mass2[:, None] * residual ** 2))
     unrounded = len(unroundable) // n if integral and round_singularities else 0
+    flipped = int(_flipped(G, f).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
-                               unrounded)
+                               unrounded, flipped)
+
+
+def _flipped(G, f):
+    """(nF,) bool: faces where the map (f0, f1) turns clockwise (its gradients do)."""
+    g = G @ f[:, :2]
+    gx, gy = g[0::2], g[1::2]  # rows: x and y components of grad f0, grad f1
+    return gx[:, 0] * gy[:, 1] - gy[:, 0] * gx[:, 1] < 0

@@ -119,3 +119,17 @@ def test_incompatible_reduction_is_refused():
     field = core.principal_matching(load_field("bumpy.rawfield"))
     with pytest.raises(core.FieldError, match="does not commute"):
         core.seamless_integration(field, reduction=np.array([[1.0, 0], [0, 1], [0, 0], [0, 0]]))
+
+
+def test_flipped_faces_are_counted():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    result = core.seamless_integration(field, scale=15 / field.bundle.mesh.bounding_box_diagonal)
+    uv = result.functions[:, :2][result.cut.F]
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    # the same faces the cut mesh's own orientation test finds folded
+    assert result.flipped == int(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0))
+    torus = core.principal_matching(load_field("torus.rawfield"))
+    folded = core.seamless_integration(torus, scale=15 / torus.bundle.mesh.bounding_box_diagonal)
+    uv = folded.functions[:, :2][folded.cut.F]
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    assert folded.flipped == int(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0)) > 0
