@@ -5,7 +5,9 @@ measured in the same run, on ~10k, ~100k and ~1M faces (decimated-knight subdivi
 Usage: python bench/bench_design.py [max_faces]
 
 Each method's peak memory at the largest size is measured in a process of its own
-(``bench_design.py --memory METHOD FACES``), after the mesh and bundle are built.
+(``bench_design.py --memory METHOD FACES``; ``--memory-table FACES`` prints only that
+table). Floors are double-precision factorizations; the methods themselves factorize
+large systems in single precision with iterative refinement (see core/linear_solvers.py).
 """
 
 import os
@@ -65,14 +67,17 @@ def main(max_faces=1_100_000):
     for n, floor, hard, free, pv_floor, pv, ip_floor, ip in rows:
         print(f"{n:>10,}{floor:>8.3f}s{hard:>14.3f}s{hard / floor:>7.2f}{free:>14.3f}s{free / floor:>7.2f}"
               f"{pv_floor:>9.3f}s{pv:>11.3f}s{pv / pv_floor:>7.2f}{ip_floor:>9.3f}s{ip:>13.3f}s{ip / ip_floor:>7.2f}")
-    largest = rows[-1][0]
+    memory_table(rows[-1][0])
+    print("targets (issue 3): power field and index prescription within 2x of their floor, "
+          "PolyVector within 3x; memory under 4 GB at 1M faces")
+
+
+def memory_table(largest):
     print(f"\npeak memory of each method at {largest:,} faces, in a process of its own (mesh and bundle included)")
     for method in METHODS:
         out = subprocess.run([sys.executable, __file__, "--memory", method, str(largest)], capture_output=True,
                              text=True, check=True).stdout.split()
         print(f"{method:>24}: {float(out[0]):.2f} GB (mesh and bundle alone {float(out[1]):.2f} GB)")
-    print("targets (issue 3): power field and index prescription within 2x of their floor, "
-          "PolyVector within 3x; memory under 4 GB at 1M faces")
 
 
 METHODS = ["power (20 hard)", "power (optimal)", "PolyVector (20 hard)", "index prescription"]
@@ -87,11 +92,24 @@ def knight(faces):
     return V, F
 
 
+def peak_gb():
+    """This process's peak resident memory in GB (VmHWM: ru_maxrss would report the
+    parent's peak in a child process)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024 ** 2
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2
+
+
 def memory(method, faces):
     """Print the peak RSS (GB) of one method, and that before it ran."""
     V, F = knight(faces)
     tb = core.FaceTangentBundle(core.TriMesh(V, F))
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2
+    before = peak_gb()
     rng = np.random.default_rng(0)
     spaces, directions = rng.choice(tb.n_spaces, 20, replace=False), np.exp(1j * rng.uniform(0, 6, 20))
     if method == "power (20 hard)":
@@ -102,11 +120,13 @@ def memory(method, faces):
         core.polyvector_field(tb, 4, spaces, directions)
     else:
         core.index_prescription(tb, 4, rng.choice(len(V), 8, replace=False), np.ones(8, dtype=int))
-    print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 ** 2, before)
+    print(peak_gb(), before)
 
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--memory":
         memory(sys.argv[2], int(sys.argv[3]))
+    elif len(sys.argv) > 1 and sys.argv[1] == "--memory-table":
+        memory_table(int(sys.argv[2]))
     else:
         main(int(sys.argv[1]) if len(sys.argv) > 1 else 1_100_000)
