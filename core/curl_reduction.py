@@ -28,7 +28,7 @@ import scipy.sparse as sp
 from .errors import FieldError
 from .field import CartesianField
 from .linear_solvers import factorize
-from .matching import curl_matching, principal_matching
+from .matching import curl_matching, edge_components, principal_matching
 from .representations import raw_to_polyvector
 
 
@@ -38,14 +38,9 @@ def polycurl(field):
     The norm of the coefficient difference of ``prod_k (x - <u_k, e>)`` between the two
     faces, e the unit edge direction in each face's basis.
     """
-    bundle = field.bundle
-    if not bundle.has_cochain_complex:
-        raise FieldError("PolyCurl needs a face-based tangent bundle.")
-    f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
-    ef, eg = bundle.edge_coordinates()
-    raw = field.raw
-    along_f = (raw[f] * np.conj(ef / np.abs(ef))[:, None]).real
-    along_g = (raw[g] * np.conj(eg / np.abs(eg))[:, None]).real
+    along_f, along_g = edge_components(field, "PolyCurl")
+    length = np.abs(field.bundle.edge_coordinates()[0])[:, None]
+    along_f, along_g = along_f / length, along_g / length
     return np.linalg.norm(raw_to_polyvector(along_g) - raw_to_polyvector(along_f), axis=1)
 
 

@@ -105,3 +105,30 @@ class CartesianField:
     def _require_matching(self):
         if self.cycle_indices is None:
             raise FieldError("The field has no matching yet; call principal_matching first.")
+
+
+def constraint_vectors(bundle, spaces, vectors, what="Constraint", distinct=False):
+    """Constrained spaces and their vectors, checked and made intrinsic.
+
+    spaces : (k,) int; vectors : (k,) complex (intrinsic) or (k, 3) float (extrinsic),
+    finite and non-zero. With ``distinct`` a space may be constrained once only.
+    Returns ``(spaces (k,) int64, vectors (k,) complex128)``; raises FieldError.
+    """
+    spaces = np.asarray(spaces, dtype=np.int64).ravel()
+    if spaces.size and (spaces.min() < 0 or spaces.max() >= bundle.n_spaces):
+        raise FieldError(f"{what} spaces must be in 0..{bundle.n_spaces - 1}.")
+    if distinct and len(np.unique(spaces)) != spaces.size:
+        raise FieldError("Each tangent space can be constrained once.")
+    if vectors is None:
+        if spaces.size:
+            raise FieldError(f"{what} vectors are needed for the constrained spaces.")
+        vectors = np.zeros(0, dtype=np.complex128)
+    vectors = np.asarray(vectors)
+    if vectors.ndim == 2 and vectors.shape[1] == 3 and len(vectors) == spaces.size:
+        vectors = bundle.to_intrinsic(spaces, vectors)
+    vectors = vectors.astype(np.complex128).ravel()
+    if vectors.shape != spaces.shape:
+        raise FieldError(f"{what}: {spaces.size} spaces but {vectors.size} vectors.")
+    if not np.all(np.isfinite(vectors)) or np.any(vectors == 0):
+        raise FieldError(f"{what} vectors must be finite and non-zero.")
+    return spaces, vectors

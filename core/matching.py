@@ -90,15 +90,8 @@ def curl_matching(field):
     face's basis); effort and indices then follow from that matching as in
     :func:`principal_matching`.
     """
-    bundle = field.bundle
-    if not bundle.has_cochain_complex:
-        raise UnsupportedError("curl_matching needs a face-based tangent bundle.")
-    f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
-    ef, eg = bundle.edge_coordinates()
-    raw = field.raw
+    along_f, along_g = edge_components(field, "curl_matching")
     N = field.N
-    along_f = (raw[f] * np.conj(ef)[:, None]).real
-    along_g = (raw[g] * np.conj(eg)[:, None]).real
     cost = np.stack(
         [np.sum((np.roll(along_g, -m, axis=1) - along_f) ** 2, axis=1) for m in range(N)], axis=1
     )
@@ -111,16 +104,21 @@ def curl(field):
 
     Uses ``field.matching`` (principal matching if it has none).
     """
-    bundle = field.bundle
-    if not bundle.has_cochain_complex:
-        raise UnsupportedError("curl needs a face-based tangent bundle.")
+    along_f, along_g = edge_components(field, "curl")
     if field.matching is None:
         field = principal_matching(field)
+    N = field.N
+    idx = (np.arange(N)[None, :] + field.matching[:, None]) % N
+    return np.take_along_axis(along_g, idx, axis=1) - along_f
+
+
+def edge_components(field, what="This operation"):
+    """Components of every vector along the shared inner edge (EV0 -> EV1, not normalised)
+    in the two faces of every adjacency: two (nA, N) float64 arrays (face bundles only)."""
+    bundle = field.bundle
+    if not bundle.has_cochain_complex:
+        raise UnsupportedError(f"{what} needs a face-based tangent bundle.")
     f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
     ef, eg = bundle.edge_coordinates()
     raw = field.raw
-    N = field.N
-    idx = (np.arange(N)[None, :] + field.matching[:, None]) % N
-    along_f = (raw[f] * np.conj(ef)[:, None]).real
-    along_g = (np.take_along_axis(raw[g], idx, axis=1) * np.conj(eg)[:, None]).real
-    return along_g - along_f
+    return (raw[f] * np.conj(ef)[:, None]).real, (raw[g] * np.conj(eg)[:, None]).real

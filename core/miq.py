@@ -20,7 +20,7 @@ import scipy.sparse as sp
 
 from ._trees import spanning_forest
 from .errors import FieldError
-from .field import CartesianField
+from .field import CartesianField, constraint_vectors
 from .linear_solvers import factorize
 from .matching import principal_matching
 
@@ -87,20 +87,7 @@ def mixed_integer_field(bundle, N=4, spaces=(), vectors=None, batch=0.05, progre
     if not 0 < batch <= 1:
         raise FieldError("batch must be in (0, 1].")
     n, nA = bundle.n_spaces, len(bundle.adjacency)
-    spaces = np.asarray(spaces, dtype=np.int64).ravel()
-    if spaces.size and (spaces.min() < 0 or spaces.max() >= n):
-        raise FieldError(f"Constrained spaces must be in 0..{n - 1}.")
-    if len(np.unique(spaces)) != spaces.size:
-        raise FieldError("Each tangent space can be constrained once.")
-    if spaces.size:
-        if vectors is None:
-            raise FieldError("Constraint vectors are needed for the constrained spaces.")
-        vectors = np.asarray(vectors)
-        if vectors.ndim == 2:
-            vectors = bundle.to_intrinsic(spaces, vectors)
-        vectors = vectors.astype(np.complex128).ravel()
-        if vectors.shape != spaces.shape or np.any(vectors == 0) or not np.all(np.isfinite(vectors)):
-            raise FieldError("Give one finite, non-zero constraint vector per constrained space.")
+    spaces, vectors = constraint_vectors(bundle, spaces, vectors, distinct=True)
     component = np.maximum(bundle.space_component, 0)
     tree, roots = _forest_with_roots(n, bundle.adjacency, spaces, component)
     theta_fixed = np.zeros(roots.size)

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .errors import FieldError
-from .field import CartesianField
+from .field import CartesianField, constraint_vectors
 from .linear_solvers import factorize
 from .power_field import _smallest_eigenvector, connection_laplacian
 
@@ -38,22 +38,8 @@ def coefficient_degrees(N, sign_symmetric):
     return k, N - k
 
 
-def _normalize_constraints(bundle, spaces, vectors, weights, what):
-    spaces = np.asarray(spaces, dtype=np.int64).ravel()
-    if vectors is None:
-        vectors = np.zeros(0, dtype=np.complex128)
-    vectors = np.asarray(vectors)
-    if vectors.ndim == 2 and vectors.shape[1] == 3:
-        if spaces.size and (spaces.min() < 0 or spaces.max() >= bundle.n_spaces):
-            raise FieldError(f"{what} spaces must be in 0..{bundle.n_spaces - 1}.")
-        vectors = bundle.to_intrinsic(spaces, vectors)
-    vectors = vectors.astype(np.complex128).ravel()
-    if vectors.shape != spaces.shape:
-        raise FieldError(f"{what}: {spaces.size} spaces but {vectors.size} vectors.")
-    if spaces.size and (spaces.min() < 0 or spaces.max() >= bundle.n_spaces):
-        raise FieldError(f"{what} spaces must be in 0..{bundle.n_spaces - 1}.")
-    if not np.all(np.isfinite(vectors)) or np.any(vectors == 0):
-        raise FieldError(f"{what} vectors must be finite and non-zero.")
+def _weighted_constraints(bundle, spaces, vectors, weights, what):
+    spaces, vectors = constraint_vectors(bundle, spaces, vectors, what)
     if weights is None:
         weights = np.ones(spaces.size)
     weights = np.asarray(weights, dtype=np.float64).ravel()
@@ -103,8 +89,8 @@ class PolyVectorSolver:
             raise FieldError("The smoothness weight must be positive and the other weights non-negative.")
         self.bundle, self.N, self.sign_symmetric = bundle, N, bool(sign_symmetric)
         self.proximity = float(proximity)
-        hs, hv, _ = _normalize_constraints(bundle, hard_spaces, hard_vectors, None, "Hard constraint")
-        ss, sv, sw = _normalize_constraints(bundle, soft_spaces, soft_vectors, soft_weights, "Soft constraint")
+        hs, hv = constraint_vectors(bundle, hard_spaces, hard_vectors, "Hard constraint")
+        ss, sv, sw = _weighted_constraints(bundle, soft_spaces, soft_vectors, soft_weights, "Soft constraint")
         self.k, degrees = coefficient_degrees(N, self.sign_symmetric)
         self.K, self.groups = K, groups = self.k.size, groups
         blocks = [connection_laplacian(bundle, int(d)) for d in degrees]

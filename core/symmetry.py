@@ -17,7 +17,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import FieldError
-from .field import CartesianField
+from .field import CartesianField, constraint_vectors
 from .linear_solvers import factorize
 from .power_field import _smallest_eigenvector, connection_laplacian
 
@@ -184,16 +184,8 @@ def symmetric_power_field(bundle, N, symmetry, spaces=(), vectors=None):
     # constraints, on the reduced unknowns
     x = np.zeros(n_x)
     known = np.zeros(n_x, dtype=bool)
-    spaces = np.asarray(spaces, dtype=np.int64).ravel()
+    spaces, vectors = constraint_vectors(bundle, spaces, vectors)
     if spaces.size:
-        if vectors is None:
-            raise FieldError("Constraint directions are needed for the constrained spaces.")
-        vectors = np.asarray(vectors)
-        if vectors.ndim == 2:
-            vectors = bundle.to_intrinsic(spaces, vectors)
-        vectors = vectors.astype(np.complex128).ravel()
-        if vectors.shape != spaces.shape or np.any(vectors == 0) or not np.all(np.isfinite(vectors)):
-            raise FieldError("Give one finite, non-zero constraint vector per constrained space.")
         target = (vectors / np.abs(vectors)) ** N * phase_of_space[spaces]
         u = unit_of_space[spaces]
         _, first = np.unique(u, return_index=True)  # a polygon takes its first constraint

@@ -652,17 +652,9 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     adaptive: FloatProperty(name="Adaptive Density", description="How much smaller the quads get where the "
                                                                  "surface bends (0: uniform)",
                             default=0.0, min=0.0, max=1.0, subtype='FACTOR')
-    symmetry: EnumProperty(
-        name="Symmetry", description="Mirror-symmetric field about a plane through the object's origin "
-                                     "(the mesh must be symmetric)",
-        items=[('NONE', "None", "No symmetry"), ('X', "X", "Mirror across the local YZ plane"),
-               ('Y', "Y", "Mirror across the local XZ plane"), ('Z', "Z", "Mirror across the local XY plane")],
-        default='NONE')
-    align_strokes: BoolProperty(name="Guide Strokes", description="Follow strokes drawn on the mesh "
-                                                                  "(a grease-pencil object, or the annotations)",
-                                default=False)
-    guide_object: StringProperty(name="Guide Object", description="Grease-pencil object whose strokes guide the "
-                                                                  "quads; empty: the scene's annotations", default="")
+    symmetry: DESIGN_PROPERTIES["symmetry"]
+    align_strokes: DESIGN_PROPERTIES["align_strokes"]
+    guide_object: DESIGN_PROPERTIES["guide_object"]
 
     def prepare(self, context, core):
         start = time.perf_counter()
