@@ -61,7 +61,7 @@ def curvature_density(mesh, bundle, adaptive, smoothing=10):
 
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
-                progress=None):
+                injective=True, progress=None):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     Parameters
@@ -85,6 +85,9 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     adaptive : float in [0, 1]
         How much the quad size follows curvature: 0 uniform, 1 quads shrink in
         proportion to the (smoothed) curvature, at the same total count.
+    injective : bool
+        Remove fold-overs from the parameterization before meshing (see
+        :func:`seamless_integration`); folds make overlapping, non-manifold quads.
     progress : callable(fraction, text), optional
         Called before every stage; an exception it raises stops the remeshing.
 
@@ -137,14 +140,17 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     report(0.2, "integrating")
     spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
     density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
-    pure = True
-    try:
-        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=True, density=density)
-        pure = integration.unrounded_singularities == 0
-    except DirectionalError:
-        integration, pure = None, False
+    integration, pure = None, False
+    for round_singularities in (True, False):
+        try:
+            integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
+                                               density=density, injective=injective)
+        except DirectionalError:
+            continue
+        pure = round_singularities and integration.unrounded_singularities == 0
+        break
     if integration is None:
-        integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=False, density=density)
+        raise FieldError("The field could not be integrated seamlessly.")
     times["integration"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -158,7 +164,9 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     else:
         message = (f"Quad-dominant: {100 * quads:.1f}% of {len(degrees)} faces are quads"
                    + ("" if pure else "; some singularities could not be placed on grid points")
-                   + (f"; {polygons.n_open_regions} regions did not close (folds in the parameterization)"
-                      if polygons.n_open_regions else "") + ".")
+                   + (f"; {polygons.n_open_regions} regions did not close" if polygons.n_open_regions else "")
+                   + ".")
+    if integration.flipped:
+        message += f" The parameterization folds over {integration.flipped} triangles."
     return QuadRemesh(polygons.V, polygons.faces, bool(pure and quads == 1.0), message,
                       int(len(field.sing_indices)), times)

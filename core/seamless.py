@@ -19,6 +19,7 @@ import scipy.sparse.linalg as spla
 
 from .combing import combing, cut_mesh_with_singularities
 from .errors import FieldError, UnsupportedError
+from .injectivity import face_gradients, folded, untangle
 from .matching import principal_matching
 from .tangent_bundle import FaceTangentBundle
 from .trimesh import TriMesh
@@ -143,6 +144,13 @@ class _ConstrainedSolver:
             z, _ = self._refined(fixed_cols, fixed_vals)
         return z
 
+    def violation(self, z, fixed_cols=(), fixed_vals=()):
+        """Largest violation of the constraints (and fixed values) by a solution z."""
+        worst = np.abs(self.C @ z - self.d).max(initial=0.0)
+        if len(fixed_cols):
+            worst = max(worst, np.abs(z[list(fixed_cols)] - np.asarray(fixed_vals, dtype=float)).max())
+        return float(worst)
+
     def _refined(self, fixed_cols, fixed_vals):
         nb = len(self._base)
         cols = fixed_cols[nb:]
@@ -185,7 +193,8 @@ def _round_to_integers(system, x, stages, rounding):
     a batch stage that still meets a contradiction is redone greedily, since an earlier
     batch, consistent by itself, can leave a later value fractional; in earlier stages the
     value is left fractional (a singularity off the grid).
-    Returns the solution, the number of solves and the candidates left fractional.
+    Returns the solution, the number of solves, the candidates left fractional and the
+    variables fixed.
     """
     fixed_cols, fixed_vals = [], []
     solves = 0
@@ -196,7 +205,8 @@ def _round_to_integers(system, x, stages, rounding):
         fixed_vals.extend(vals)
         trial = system.solve(fixed_cols, fixed_vals)
         solves += 1
-        if np.abs(trial[fixed_cols] - np.asarray(fixed_vals)).max() < 1e-8:
+        # contradicting choices show up as violated seam conditions as much as fixed values
+        if system.violation(trial, fixed_cols, fixed_vals) < 1e-8:
             x = trial
             return True
         del fixed_cols[-len(cols):], fixed_vals[-len(cols):]
@@ -232,11 +242,12 @@ def _round_to_integers(system, x, stages, rounding):
                 continue
             skip[take] = True
             unroundable.extend(candidates[take].tolist())
-    return x, solves, unroundable
+    return x, solves, unroundable, fixed_cols
 
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
-                         rounding="batch", groups=None, lengths=False, density=None):
+                         rounding="batch", groups=None, lengths=False, density=None, injective=False,
+                         progress=None):
     """Integrate a face-based N-field into seamless functions on its cut mesh.
 
     Parameters
@@ -262,6 +273,13 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         gradients: frame fields give rectangles, curl-reduced fields stay integrable.
     density : (nF,) float, optional
         Per-face multiplier of the gradient lengths (2: twice as many isolines there).
+    injective : bool
+        Make the map (f0, f1) locally injective: where it folds, move the function values
+        (translations, rounded values and seam conditions kept exactly) until every face
+        turns counter-clockwise (:func:`untangle`). ``flipped`` in the result counts the
+        faces where that could not be done (0 on success). Needs n >= 2 functions.
+    progress : callable(fraction, text), optional
+        Called during untangling.
 
     Returns
     -------
@@ -278,6 +296,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     if U.shape[0] != N:
         raise FieldError(f"The reduction must have N = {N} rows, got {U.shape}.")
     n = U.shape[1]
+    if injective and n < 2:
+        raise UnsupportedError("A locally injective map needs at least two independent functions.")
     U_pinv = np.linalg.pinv(U)
 
     matched = principal_matching(field) if field.matching is None else field
@@ -364,31 +384,40 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     system = _ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
     x = system.solve()
     solves = 1
-    unroundable = []
+    unroundable, fixed = [], []
     if integral:
         # Singular values first: (I - Q) f = tau makes them half-integral for some integer
         # translations, so rounding them last could contradict the rounded translations.
         stages = []
+        singular_vars = np.zeros(0, dtype=np.int64)
         if round_singularities:
             singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
-            stages.append((singular[:, None] * n + np.arange(n)).ravel())
+            singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
+            stages.append(singular_vars)
         stages.append(n_f_vars + np.arange(k_cut * n))
-        x, extra, unroundable = _round_to_integers(system, x, stages, rounding)
+        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding)
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
+    if injective:
+        gx, gy = face_gradients(G, cut.F)
+        t = interleaved @ U_pinv.T  # target gradients of the independent functions
+        target_det = t[0::2, 0] * t[1::2, 1] - t[1::2, 0] * t[0::2, 1]
+        keep_fixed = np.r_[np.asarray(fixed, dtype=np.int64), n_f_vars + np.arange(k_cut * n)]
+        x, _ = untangle(A_full, b_full, base_C, x, keep_fixed, cut.F, n, gx, gy, target_det,
+                        bundle.masses, progress=progress)
     f = x[:n_f_vars].reshape(nVc, n)
     tau = x[n_f_vars:].reshape(k_cut, n)
     residual = G @ (f @ U.T) - interleaved
     energy = float(np.sum(mass2[:, None] * residual ** 2))
-    unrounded = len(unroundable) // n if integral and round_singularities else 0
+    unrounded = int(np.isin(unroundable, singular_vars).sum()) // n if integral and round_singularities else 0
     flipped = int(_flipped(G, f).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped)
 
 
 def _flipped(G, f):
-    """(nF,) bool: faces where the map (f0, f1) turns clockwise (its gradients do)."""
+    """(nF,) bool: faces where the map (f0, f1) turns clockwise or collapses."""
     g = G @ f[:, :2]
     gx, gy = g[0::2], g[1::2]  # rows: x and y components of grad f0, grad f1
-    return gx[:, 0] * gy[:, 1] - gy[:, 0] * gx[:, 1] < 0
+    return folded(gx[:, 0] * gy[:, 1] - gy[:, 0] * gx[:, 1])

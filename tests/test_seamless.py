@@ -124,12 +124,73 @@ def test_incompatible_reduction_is_refused():
 def test_flipped_faces_are_counted():
     field = core.principal_matching(load_field("bumpy.rawfield"))
     result = core.seamless_integration(field, scale=15 / field.bundle.mesh.bounding_box_diagonal)
-    uv = result.functions[:, :2][result.cut.F]
-    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
     # the same faces the cut mesh's own orientation test finds folded
-    assert result.flipped == int(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0))
+    assert result.flipped == count_folded(result) == 0
     torus = core.principal_matching(load_field("torus.rawfield"))
     folded = core.seamless_integration(torus, scale=15 / torus.bundle.mesh.bounding_box_diagonal)
-    uv = folded.functions[:, :2][folded.cut.F]
+    assert folded.flipped == count_folded(folded) > 0
+
+
+def uv_orientation(result):
+    """(nF,) float64 twice the signed area of every face in the (f0, f1) plane."""
+    uv = result.functions[:, :2][result.cut.F]
     e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
-    assert folded.flipped == int(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0)) > 0
+    return e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+
+
+def count_folded(result):
+    """Faces whose (f0, f1) image turns clockwise or has (nearly) no area."""
+    area = uv_orientation(result)
+    return int(np.sum(area <= 1e-8 * np.median(np.abs(area))))
+
+
+@pytest.mark.parametrize("density, round_singularities", [(15, False), (15, True), (25, False), (25, True)])
+def test_locally_injective_map_has_no_folds_and_keeps_its_integers(density, round_singularities):
+    field = core.principal_matching(load_field("torus.rawfield"))
+    scale = density / field.bundle.mesh.bounding_box_diagonal
+    plain = core.seamless_integration(field, scale=scale, round_singularities=round_singularities)
+    untangled = core.seamless_integration(field, scale=scale, round_singularities=round_singularities,
+                                          injective=True)
+    assert plain.flipped > 0 and count_folded(plain) == plain.flipped
+    assert untangled.flipped == 0 and uv_orientation(untangled).min() > 0
+    # the integer data and the seam conditions are kept exactly
+    np.testing.assert_array_equal(untangled.translations, plain.translations)
+    assert seam_residuals(untangled, field)[0] < 1e-9
+    if round_singularities:
+        singular = np.isin(untangled.cut.to_original, field.sing_local_cycles)
+        np.testing.assert_array_equal(untangled.functions[singular], plain.functions[singular])
+    # only faces near the folds move, at a moderate price in fitting energy
+    moved = np.abs(untangled.functions - plain.functions).max(axis=1) > 1e-9
+    assert moved.mean() < 0.5
+    assert plain.energy < untangled.energy < 1.5 * plain.energy
+
+
+def test_injectivity_leaves_fold_free_maps_alone():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    scale = 15 / field.bundle.mesh.bounding_box_diagonal
+    plain = core.seamless_integration(field, scale=scale)
+    untangled = core.seamless_integration(field, scale=scale, injective=True)
+    assert plain.flipped == 0
+    np.testing.assert_array_equal(untangled.functions, plain.functions)
+
+
+def test_injectivity_reports_the_folds_it_cannot_remove():
+    # the decimated knight's field has singularities on neighbouring vertices: rounded, a few
+    # triangles have all corners pinned onto one grid line
+    mesh = load_mesh("decimated-knight.off")
+    bundle = core.FaceTangentBundle(mesh)
+    faces, directions = core.edge_constraints(mesh, core.sharp_edges(mesh, np.radians(40)))
+    field = core.principal_matching(core.power_field(bundle, 4, faces, directions).to_raw())
+    scale = np.sqrt(3000 / mesh.face_areas.sum())
+    plain = core.seamless_integration(field, scale=scale)
+    untangled = core.seamless_integration(field, scale=scale, injective=True)
+    assert 0 < untangled.flipped < plain.flipped
+    assert count_folded(untangled) == untangled.flipped
+    assert seam_residuals(untangled, field)[0] < 1e-9
+
+
+def test_injectivity_needs_a_two_dimensional_map():
+    tb = core.FaceTangentBundle(load_mesh("vase.off"))
+    field = core.principal_matching(core.power_field(tb, 2).to_raw())
+    with pytest.raises(core.UnsupportedError, match="two independent functions"):
+        core.seamless_integration(field, injective=True)

@@ -1,0 +1,232 @@
+"""Removing fold-overs from a seamless map with its integer data kept.
+
+A seamless integration ``(f0, f1)`` can fold: on some faces the map turns clockwise
+(``det J < 0``), and the integer isolines there overlap. :func:`untangle` moves the
+function values near the folds, with every translation, every fixed (rounded) value and
+every seam condition kept exactly, until each face turns counter-clockwise. It minimises
+the integration's fitting energy plus a penalty ``w * sum_f c_f max(0, eps tau_f - det_f)^2``
+(``tau_f`` the target map's determinant, ``c_f = area_f / tau_f``) by Gauss-Newton steps
+with a growing weight ``w``, on the variables of a few rings of faces around the folds
+(the rest of the map stays as it is); the region grows when that is not enough.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+def face_gradients(G, F):
+    """(nF, 3) x and (nF, 3) y coefficients of the per-face gradient of a corner function.
+
+    G : (2 nF, nV) sparse gradient matrix (rows 2f, 2f+1: x and y in face f's frame).
+    F : (nF, 3) int64 corners.
+    """
+    G = sp.csr_matrix(G)
+    f = np.arange(len(F))
+    gx = np.asarray(G[np.repeat(2 * f, 3), F.ravel()]).reshape(-1, 3)
+    gy = np.asarray(G[np.repeat(2 * f + 1, 3), F.ravel()]).reshape(-1, 3)
+    return gx, gy
+
+
+def folded(det):
+    """(nF,) bool: faces that turn clockwise or collapse (det within rounding noise of 0)."""
+    return det <= 1e-8 * np.median(np.abs(det))
+
+
+def jacobian_determinants(gx, gy, values):
+    """(nF,) det of the map's Jacobian per face.
+
+    gx, gy : (nF, 3) gradient coefficients; values : (nF, 3, 2) the map at the corners.
+    """
+    a = np.einsum("fk,fki->fi", gx, values)  # d/dx of (f0, f1)
+    b = np.einsum("fk,fki->fi", gy, values)  # d/dy
+    return a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
+
+
+def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, rings=2, max_rings=32,
+             max_iterations=40, progress=None):
+    """Fold-free version of a constrained least-squares solution.
+
+    Parameters
+    ----------
+    A : (m, m) sparse, b : (m,)     the energy ``x^T A x / 2 - b^T x``.
+    C : (r, m) sparse               linear constraints ``C x = C x0`` that must keep holding.
+    x : (m,) float64                the current solution; ``x[w * n + i]`` is function i at
+                                    cut vertex w (i < 2 are the map), the rest anything.
+    fixed : (k,) int64              variables that must not change.
+    F : (nF, 3) int64               cut faces; n : int functions per vertex (>= 2).
+    gx, gy : (nF, 3) float64        from :func:`face_gradients`.
+    target_det, masses : (nF,)      the target map's determinant and the face areas.
+    margin : float                  the penalty pushes det above ``margin * target_det``.
+    rings, max_rings : int          rings of faces around the folds that may move: ``rings``
+                                    first, doubled while folds are left, up to ``max_rings``.
+
+    Returns
+    -------
+    x : (m,) float64, flipped : (nF,) bool faces still folded (all False on success).
+    """
+    from .seamless import _ConstrainedSolver
+
+    x = np.array(x, dtype=np.float64)
+    nF, m = len(F), len(x)
+    tau = np.maximum(np.abs(target_det), 1e-3 * np.mean(np.abs(target_det)))
+    weight_per_face = masses / tau
+    movable = np.ones(m, dtype=bool)
+    movable[np.asarray(fixed, dtype=np.int64)] = False
+    var = F[:, :, None] * n + np.arange(2)  # (nF, 3, 2) map variables per corner
+    report = progress or (lambda fraction, text: None)
+    A = sp.csr_matrix(A)
+    C = sp.csr_matrix(C)
+
+    def determinants(y):
+        return jacobian_determinants(gx, gy, y[var])
+
+    def run(x, ignored):
+        """Untangle every folded face but the ignored ones; returns x and the faces left."""
+        flipped = folded(determinants(x))
+        start = int(flipped.sum())
+        size, previous = rings, None
+        while (flipped & ~ignored).any():
+            region = _grow(F, flipped & ~ignored, size, n_vertices)
+            if previous is not None and np.array_equal(region, previous) or size > max_rings:
+                break  # the region has filled the folds' components, or is large enough
+            previous = region
+            # free: map variables of cut vertices whose faces all lie in the region
+            outside = np.zeros(n_vertices, dtype=bool)
+            outside[F[~region].ravel()] = True
+            free = np.zeros(m, dtype=bool)
+            inner_vertices = np.flatnonzero(~outside)
+            free[(inner_vertices[:, None] * n + np.arange(n)).ravel()] = True
+            free &= movable
+            trial = _solve_region(A, b, C, x, free, np.flatnonzero(region & ~ignored), var, gx, gy, tau,
+                                  weight_per_face, margin, max_iterations, _ConstrainedSolver)
+            left = folded(determinants(trial))
+            if (left & ~ignored).sum() < (flipped & ~ignored).sum():
+                x, flipped = trial, left
+            report(1.0 - flipped.sum() / max(start, 1), f"{int(flipped.sum())} folded faces left")
+            size *= 2
+        return x, flipped
+
+    n_vertices = F.max() + 1
+    untangled, flipped = run(x, np.zeros(nF, dtype=bool))
+    if flipped.any():
+        # Faces that cannot be unfolded (e.g. all corners pinned by rounded values) would
+        # drag their neighbours under an ever stiffer penalty: leave them out and start over.
+        second, left = run(x, flipped)
+        if left.sum() <= flipped.sum():
+            untangled, flipped = second, left
+    return untangled, flipped
+
+
+def _onto_null_space(C, v):
+    """v minus its component in the row space of C: a stiff penalty leaves the KKT solve
+    slightly off the constraints, and the seams must stay exact. C C^T may be singular
+    (redundant rows): a regularised factorization with refinement gives the projection."""
+    if C.shape[0] == 0:
+        return v
+    M = (C @ C.T).tocsc()
+    delta = 1e-10 * max(abs(M.diagonal()).max(), 1.0)
+    lu = spla.splu(M + delta * sp.identity(M.shape[0], format="csc"), permc_spec="MMD_AT_PLUS_A")
+    rhs = C @ v
+    y = np.zeros(M.shape[0])
+    for _ in range(20):
+        r = rhs - M @ y
+        if np.abs(r).max() <= 1e-15 * max(np.abs(rhs).max(), 1e-300):
+            break
+        y += lu.solve(r)
+    return v - C.T @ y
+
+
+def _grow(F, faces, rings, n_vertices):
+    """(nF,) bool: the faces within ``rings`` vertex rings of the chosen faces."""
+    region = faces.copy()
+    for _ in range(rings):
+        touched = np.zeros(n_vertices, dtype=bool)
+        touched[F[region].ravel()] = True
+        region = touched[F].any(axis=1)
+    return region
+
+
+def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, margin, max_iterations,
+                  solver_class, relax_iterations=8):
+    """Newton-type steps on the free variables for the faces ``faces`` (the ones that can
+    change and count): a growing penalty until every face turns counter-clockwise, then a
+    few steps with a barrier instead, which give back fitting energy while no face folds."""
+    z = np.flatnonzero(free)
+    if z.size == 0:
+        return x
+    local = np.full(len(x), -1, dtype=np.int64)
+    local[z] = np.arange(z.size)
+    Azz = A[z][:, z]
+    rows = np.unique(C[:, z].nonzero()[0])
+    Cz = C[rows][:, z]
+    face_vars = local[var[faces]].reshape(-1, 6)  # (nR, 6) local ids, -1 when not free
+    gxr, gyr = gx[faces], gy[faces]
+    eps = margin * tau[faces]
+    c = weight_per_face[faces]
+
+    def determinant_terms(y):
+        values = y[var[faces]]
+        a = np.einsum("fk,fki->fi", gxr, values)
+        bb = np.einsum("fk,fki->fi", gyr, values)
+        det = a[:, 0] * bb[:, 1] - bb[:, 0] * a[:, 1]
+        d0 = gxr * bb[:, 1:2] - gyr * a[:, 1:2]  # d det / d f0 at the corners
+        d1 = a[:, 0:1] * gyr - bb[:, 0:1] * gxr  # d det / d f1
+        return det, np.stack([d0, d1], axis=2).reshape(-1, 6)
+
+    def penalty(det, w):
+        """value, first and (Gauss-Newton) second derivative per face in det."""
+        short = np.maximum(eps - det, 0.0)
+        return w * c * short ** 2, -2 * w * c * short, 2 * w * c * (short > 0)
+
+    def barrier(det, w):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.log(np.where(det > 0, det, np.nan) / eps)
+        low = det < eps
+        value = np.where(det > 0, np.where(low, w * c * r ** 2, 0.0), np.inf)
+        first = np.where(low, 2 * w * c * r / det, 0.0)
+        second = np.where(low, 2 * w * c * (1 - r) / det ** 2, 0.0)
+        return value, np.nan_to_num(first), np.nan_to_num(second)
+
+    def objective(y, term, w):
+        det, _ = determinant_terms(y)
+        return 0.5 * y @ (A @ y) - b @ y + term(det, w)[0].sum(), det
+
+    def step(y, term, w):
+        det, grad = determinant_terms(y)
+        _, first, second = term(det, w)
+        g = (A @ y - b)[z]
+        ids = face_vars
+        ok = ids >= 0
+        np.add.at(g, ids[ok], (first[:, None] * grad)[ok])
+        ga = np.where(ok, grad, 0.0)
+        ia = np.where(ok, ids, 0)
+        H_vals = second[:, None, None] * ga[:, :, None] * ga[:, None, :]
+        H = Azz + sp.csr_matrix((H_vals.ravel(), (np.repeat(ia, 6, axis=1).ravel(), np.tile(ia, (1, 6)).ravel())),
+                                shape=(z.size, z.size))
+        H = H.tocsr()
+        solver = solver_class(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
+        full = np.zeros(len(y))
+        full[z] = _onto_null_space(Cz, solver.solve())
+        return full
+
+    def line_search(y, direction, term, w):
+        phi, _ = objective(y, term, w)
+        t = 1.0
+        while t > 1e-4:
+            trial = y + t * direction
+            if objective(trial, term, w)[0] <= phi:
+                return trial
+            t *= 0.5
+        return y
+
+    w = 1.0
+    for _ in range(max_iterations):
+        if np.all(determinant_terms(x)[0] > 0):
+            break
+        x = line_search(x, step(x, penalty, w), penalty, w)
+        w = min(4.0 * w, 1e6)
+    if np.all(determinant_terms(x)[0] > 0):
+        for _ in range(relax_iterations):
+            x = line_search(x, step(x, barrier, 1.0), barrier, 1.0)
+    return x
