@@ -493,3 +493,36 @@ def test_quad_remesh_with_symmetry_guides_and_adaptive_density(core):
     assert geometry_snapshot(ob) == before
     with pytest.raises(RuntimeError, match="not mirror-symmetric"):
         run(bpy.ops.directional.quad_remesh, ob, target_faces=800, symmetry='Z')
+
+
+def _uv_folds(me):
+    """Triangles of the mesh whose 'Directional Seamless' UVs turn clockwise or collapse."""
+    uv = np.empty(2 * len(me.loops), np.float32)
+    me.uv_layers["Directional Seamless"].uv.foreach_get("vector", uv)
+    uv = uv.reshape(-1, 2).astype(float)
+    tri = np.empty(3 * len(me.loop_triangles), np.int32)
+    me.loop_triangles.foreach_get("loops", tri)
+    t = uv[tri.reshape(-1, 3)]
+    e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    area = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
+    return int(np.sum(area <= 1e-8 * np.median(np.abs(area))))
+
+
+def test_parameterization_without_fold_overs(core):
+    ob = _make("torus", core)
+    assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
+    folds = []
+    for injective in (False, True):
+        assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, injective=injective) == {'FINISHED'}
+        folds.append(_uv_folds(ob.data))
+    assert folds[0] > 0 and folds[1] == 0, folds
+
+
+def test_singularities_that_cannot_all_be_on_grid_points_still_give_a_layout(core):
+    # on Suzanne the parities of the rounded singular values contradict the integer jumps
+    ob = _make("suzanne", core)
+    assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
+    assert run(bpy.ops.directional.parameterize, ob, spacing=1.0, round_singularities=True) == {'FINISHED'}
+    uv = np.empty(2 * len(ob.data.loops), np.float32)
+    ob.data.uv_layers["Directional Seamless"].uv.foreach_get("vector", uv)
+    assert np.all(np.isfinite(uv)) and np.ptp(uv) > 1.0

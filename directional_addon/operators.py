@@ -555,6 +555,10 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                                           "uniform grid", default=True)
     isolines: BoolProperty(name="Isolines as Strokes",
                            description="Also draw the integer grid lines as a new grease-pencil object", default=False)
+    injective: BoolProperty(name="No Fold-Overs",
+                            description="Where the layout folds over, move its UVs (cuts, jumps and grid points "
+                                        "kept) until no triangle is flipped; reported when that cannot be done",
+                            default=True)
 
     def prepare(self, context, core):
         mesh, bundle, field, poly = self.source_field(context, core)
@@ -562,14 +566,26 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             raise mesh_data.BlenderMeshError("A UV layout needs two independent functions: use N = 3 or more.")
         scale = 1.0 / (self.spacing * _mean_edge_length(mesh))
         integral, round_singularities, pack = self.seamless == 'INTEGER', self.round_singularities, self.pack
-        lengths = self.use_lengths
+        lengths, injective = self.use_lengths, self.injective
 
         def work(progress):
             progress(0.05, "integrating the field")
             groups = core.polygon_groups(bundle, poly)
-            result = core.seamless_integration(field, scale=scale, integral=integral,
-                                               round_singularities=round_singularities, groups=groups,
-                                               lengths=lengths)
+            options = dict(scale=scale, integral=integral, groups=groups, lengths=lengths, injective=injective,
+                           progress=lambda fraction, text: progress(0.5 + 0.3 * fraction,
+                                                                    "removing fold-overs: " + text))
+            try:
+                result = core.seamless_integration(field, round_singularities=round_singularities, **options)
+                off_grid = result.unrounded_singularities
+            except core.FieldError:
+                if not round_singularities:
+                    raise
+                # the singular values' parities can contradict the integer jumps: keep the jumps
+                result = core.seamless_integration(field, round_singularities=False, **options)
+                singular = np.isin(result.cut.to_original, core.principal_matching(field).sing_local_cycles)
+                values = result.functions[singular]
+                off = np.abs(values - np.rint(values)).max(axis=1, initial=0) > 1e-6
+                off_grid = len(np.unique(result.cut.to_original[singular][off]))
             packed = None
             if pack:
                 import xatlas
@@ -588,20 +604,18 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                 progress(0.9, "tracing the grid lines")
                 lines = [core.isoline_polylines(result.cut.V, result.cut.F, result.functions[:, k])
                          for k in range(2)]
-            return result, packed, lines
+            return result, packed, lines, off_grid
 
         draw_isolines = self.isolines
         return work, lambda context, output: self.write(context, core, mesh, *output)
 
-    def write(self, context, core, mesh, result, packed, lines):
+    def write(self, context, core, mesh, result, packed, lines, off_grid):
         me = context.active_object.data
         tri_loops = np.empty(3 * len(me.loop_triangles), dtype=np.int32)
         me.loop_triangles.foreach_get("loops", tri_loops)
         tri_loops = tri_loops.reshape(-1, 3)
         uv = result.functions[:, :2][result.cut.F]
         _write_uv(me, "Directional Seamless", uv, tri_loops)
-        e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
-        flipped = int(np.sum(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0))
         if packed is not None:
             _write_uv(me, "Directional Packed", packed, tri_loops)
         if self.mark_seams:
@@ -623,8 +637,15 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             data = results.new_strokes(ob.name + ".isolines", strokes, rgb, 0.03 * _mean_edge_length(mesh))
             results.link_result(context, ob, "isolines", data, ob.name + ".isolines")
         kind = "fully" if result.integral else "rotationally"
-        self.report({'INFO'}, f"UV layer 'Directional Seamless' ({kind} seamless, {len(result.cut_edges)} cut edges, "
-                              f"{flipped} flipped triangles, {result.solves} solves).")
+        problems = []
+        if self.injective and result.flipped:
+            problems.append("some folds could not be removed")
+        if self.round_singularities and off_grid:
+            problems.append(f"{off_grid} singularities could not be put on grid points")
+        self.report({'WARNING'} if problems else {'INFO'},
+                    f"UV layer 'Directional Seamless' ({kind} seamless, {len(result.cut_edges)} cut edges, "
+                    f"{result.flipped} flipped triangles, {result.solves} solves)"
+                    + (": " + "; ".join(problems) + "." if problems else "."))
         return {'FINISHED'}
 
 
@@ -652,6 +673,9 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     adaptive: FloatProperty(name="Adaptive Density", description="How much smaller the quads get where the "
                                                                  "surface bends (0: uniform)",
                             default=0.0, min=0.0, max=1.0, subtype='FACTOR')
+    injective: BoolProperty(name="No Fold-Overs", description="Remove fold-overs from the parameterization "
+                                                              "before meshing (they make overlapping quads)",
+                            default=True)
     symmetry: DESIGN_PROPERTIES["symmetry"]
     align_strokes: DESIGN_PROPERTIES["align_strokes"]
     guide_object: DESIGN_PROPERTIES["guide_object"]
@@ -674,7 +698,8 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
             symmetry = (np.zeros(3), np.eye(3)["XYZ".index(self.symmetry)])
         options = dict(sharp_angle=self.sharp_angle if self.use_sharp else None, align_boundary=self.align_boundary,
                        curvature_weight=self.curvature_weight, feature_edges=features, guide_faces=guide_faces,
-                       guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive)
+                       guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive,
+                       injective=self.injective)
         target = self.target_faces
 
         def work(progress):
