@@ -61,7 +61,7 @@ def line_families(reduction):
 
 
 def _exact_values(integration, mesh, singular_vertices, resolution):
-    """Exact rational function values (n Fractions) for every cut vertex, indexable by cut vertex."""
+    """Exact function values of every cut vertex: ((nVc, n) integer numerators, common denominator)."""
     cut = integration.cut
     n = integration.functions.shape[1]
     U = integration.reduction
@@ -112,23 +112,28 @@ def _exact_values(integration, mesh, singular_vertices, resolution):
                            int(cut.to_original[w]) in singular)
         for y, (R, t) in transform.items():
             values[y] = [sum(int(R[i, j]) * root[j] for j in range(n)) + int(t[i]) for i in range(n)]
-    return _LazyValues(values, integration.functions, scale)
+    return _common_denominator(values, integration.functions, scale)
 
 
-class _LazyValues:
-    """Exact values per cut vertex: the linked ones computed above, the rest snapped to
-    ``1 / scale`` when first asked for (most vertices only touch triangles without isolines)."""
+def _common_denominator(linked, floats, scale):
+    """Exact values as integer numerators over one denominator D.
 
-    def __init__(self, linked, floats, scale):
-        self._values = linked
-        self._snapped = np.rint(floats * scale).astype(np.int64)
-        self._scale = scale
-
-    def __getitem__(self, w):
-        v = self._values[w]
-        if v is None:
-            v = self._values[w] = [Fraction(int(x), self._scale) for x in self._snapped[w]]
-        return v
+    linked : list of n Fractions (or None) per cut vertex; the others are the floats
+    snapped to ``1 / scale``. Returns ((nVc, n) int64 or object array of numerators, D).
+    """
+    D = scale
+    for v in linked:
+        if v is not None:
+            for x in v:
+                D = D * x.denominator // gcd(D, x.denominator)
+    numerators = np.rint(floats * scale).astype(np.int64).astype(object) * (D // scale)
+    for w, v in enumerate(linked):
+        if v is not None:
+            numerators[w] = [x.numerator * (D // x.denominator) for x in v]
+    largest = max((abs(int(x)) for x in numerators.ravel()), default=0)
+    if largest < 2 ** 52:  # family sums of a few of them stay exact in int64
+        numerators = numerators.astype(np.int64)
+    return numerators, D
 
 
 def _root_value(floats, transform, closing, n, scale, singular):
@@ -163,14 +168,6 @@ def _solve_exact(rows, n):
     return [rows[i][n] for i in range(n)]
 
 
-def _floor(x):
-    return x.numerator // x.denominator
-
-
-def _ceil(x):
-    return -((-x.numerator) // x.denominator)
-
-
 def _cross(o, a, b):
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
@@ -189,14 +186,14 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
     IsolineMesh
     """
     families = line_families(integration.reduction)
-    values = _exact_values(integration, mesh, singular_vertices, resolution=24)
+    numerators, D = _exact_values(integration, mesh, singular_vertices, resolution=24)
     cut = integration.cut
     F, Fo = cut.F, mesh.F
     EV = mesh.EV
     edge_of = {(min(a, b), max(a, b)): e for e, (a, b) in enumerate(EV)}
 
     keys = {}            # canonical key -> output point id
-    point_xyz, point_face, point_bary = [], [], []
+    point_face, point_bary = [], []
 
     def point_id(t, bary):
         zeros = [k for k in range(3) if bary[k] == 0]
@@ -213,9 +210,8 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
             key = ("f", t, bary[0], bary[1])
         pid = keys.get(key)
         if pid is None:
-            pid = len(point_xyz)
+            pid = len(point_face)
             keys[key] = pid
-            point_xyz.append(sum(float(bary[k]) * mesh.V[Fo[t, k]] for k in range(3)))
             point_face.append(t)
             point_bary.append([float(b) for b in bary])
         return pid, key
@@ -229,7 +225,15 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
     # Triangles whose (float) values span no integer, with a margin far above the snapping
     # error, hold no isoline: their single cell is the triangle itself.
     g_float = np.einsum("lj,tkj->tlk", families.astype(float), integration.functions[F])
-    crossed = np.any(np.floor(g_float.max(axis=2) + 1e-6) >= np.ceil(g_float.min(axis=2) - 1e-6), axis=1)
+    levels = np.maximum(np.floor(g_float.max(axis=2) + 1e-6) - np.ceil(g_float.min(axis=2) - 1e-6) + 1, 0)
+    crossed = levels.sum(axis=1) > 0
+    # Triangles crossed by one isoline that passes no corner (far from it against the
+    # snapping error) are cut in two cells directly; the general arrangement does the rest.
+    single = levels.sum(axis=1) == 1
+    single_family = np.argmax(levels, axis=1)
+    single_level = np.ceil(g_float[np.arange(len(F)), single_family].min(axis=1) - 1e-6)
+    clear = np.abs(g_float[np.arange(len(F)), single_family] - single_level[:, None]).min(axis=1) > 1e-6
+    single &= clear
     for t in np.flatnonzero(~crossed):
         ids = [point_id(t, corners[k])[0] for k in range(3)]
         record = []
@@ -241,21 +245,50 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
             record.append((u, v, False, piece))
             piece_owner.setdefault(piece, []).append((cell, u, v))
         cells.append(record)
-    for t in np.flatnonzero(crossed):
-        g = [[sum(int(c[j]) * values[F[t, k]][j] for j in range(len(c))) for k in range(3)] for c in families]
+    # exact family values at the corners: integers over the common denominator D
+    g_exact = np.einsum("lj,tkj->tlk", families.astype(numerators.dtype), numerators[F])
+    for t in np.flatnonzero(single):
+        gl = [int(x) for x in g_exact[t, single_family[t]]]
+        level = int(single_level[t]) * D
+        above = [x > level for x in gl]
+        k0 = next(k for k in range(3) if above[k] != above[(k + 1) % 3] and above[k] != above[(k + 2) % 3])
+        k1, k2 = (k0 + 1) % 3, (k0 + 2) % 3
+        s_p = Fraction(level - gl[k0], gl[k1] - gl[k0])  # along k0 -> k1
+        s_q = Fraction(level - gl[k2], gl[k0] - gl[k2])  # along k2 -> k0
+        bp, bq = [zero, zero, zero], [zero, zero, zero]
+        bp[k0], bp[k1] = 1 - s_p, s_p
+        bq[k2], bq[k0] = 1 - s_q, s_q
+        P, Q = point_id(t, tuple(bp))[0], point_id(t, tuple(bq))[0]
+        v0, v1, v2 = (point_id(t, corners[k])[0] for k in (k0, k1, k2))
+        e01, e12, e20 = (edge_of[(min(a, b), max(a, b))] for a, b in
+                         ((Fo[t, k0], Fo[t, k1]), (Fo[t, k1], Fo[t, k2]), (Fo[t, k2], Fo[t, k0])))
+        for loop in (((v0, P, e01), (P, Q, None), (Q, v0, e20)),
+                     ((P, v1, e01), (v1, v2, e12), (v2, Q, e20), (Q, P, None))):
+            cell = len(cells)
+            record = []
+            for x, y, e in loop:
+                piece = None if e is None else (e, min(x, y), max(x, y))
+                record.append((x, y, e is None, piece))
+                if piece is not None:
+                    piece_owner.setdefault(piece, []).append((cell, x, y))
+            cells.append(record)
+        iso_pieces.add((min(P, Q), max(P, Q)))
+    for t in np.flatnonzero(crossed & ~single):
+        g = [[int(x) for x in row] for row in g_exact[t]]  # exact values times D
         segments = []  # (family, level, P, Q) barycentric endpoints
         for l, gl in enumerate(g):
             lo, hi = min(gl), max(gl)
             if lo == hi:
                 continue
-            for c in range(_ceil(lo), _floor(hi) + 1):
+            for c in range(-((-lo) // D), hi // D + 1):
+                cD = c * D
                 pts = []
                 for k in range(3):
                     a, b = gl[k], gl[(k + 1) % 3]
                     if a == b:
                         continue
-                    if (a - c) * (b - c) <= 0:
-                        s = (c - a) / (b - a)
+                    if (a - cD) * (b - cD) <= 0:
+                        s = Fraction(cD - a, b - a)
                         bary = [zero, zero, zero]
                         bary[k] = 1 - s
                         bary[(k + 1) % 3] = s
@@ -272,7 +305,7 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
                 lj, cj = segments[j][0], segments[j][1]
                 if li == lj:
                     continue
-                p = _crossing(g[li], ci, g[lj], cj)
+                p = _crossing(g[li], ci * D, g[lj], cj * D)
                 if p is None or min(p) < 0:
                     continue
                 if p not in on_segment[i]:
@@ -286,7 +319,7 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
         for i, s in enumerate(segments):
             P, Q = s[2], s[3]
             d = (Q[1] - P[1], Q[2] - P[2])
-            pts = sorted(on_segment[i], key=lambda b: (b[1] - P[1]) * d[0] + (b[2] - P[2]) * d[1])
+            pts = _along(on_segment[i], P, d)
             ids = []
             for b in pts:
                 pid, _ = point_id(t, b)
@@ -339,7 +372,9 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
                 nbrs = out[b]
                 i = nbrs.index(a)
                 a, b = b, nbrs[(i - 1) % len(nbrs)]
-            area = sum(_cross((0, 0), coord[x], coord[y]) for x, y in cycle)
+            area = sum(_cross((0, 0), fcoord[x], fcoord[y]) for x, y in cycle)
+            if abs(area) < _FILTER:  # only the sign matters: decide it exactly when in doubt
+                area = sum(_cross((0, 0), coord[x], coord[y]) for x, y in cycle)
             if area <= 0:
                 continue  # the outside of the triangle
             cell = len(cells)
@@ -354,14 +389,20 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
         for (u, v), iso in edges.items():
             if iso and u < v:
                 iso_pieces.add((u, v))
-    return _assemble(cells, piece_owner, iso_pieces, mesh, point_xyz, point_face, point_bary)
+    return _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary)
 
 
 _FILTER = 1e-12  # far above the rounding error of float products of coordinates in [0, 1]
 
 
-def _half(dx, dy):
-    return 0 if (dy > 0 or (dy == 0 and dx > 0)) else 1
+def _half(o, p, fo, fp):
+    """0 for directions o->p in the upper half plane (or along +x), 1 otherwise; exact."""
+    fdy = fp[1] - fo[1]
+    if abs(fdy) > _FILTER:
+        return int(fdy < 0)
+    if p[1] != o[1]:
+        return int(p[1] < o[1])
+    return int(not p[0] > o[0])
 
 
 def _angle_cmp(o, a, b, fo, fa, fb):
@@ -369,15 +410,10 @@ def _angle_cmp(o, a, b, fo, fa, fb):
 
     A filtered predicate: the float copies (fo, fa, fb) decide where their values are far
     from the decision boundary; otherwise the exact rationals (o, a, b) decide."""
-    fdy_a, fdy_b = fa[1] - fo[1], fb[1] - fo[1]
-    if abs(fdy_a) > _FILTER and abs(fdy_b) > _FILTER:
-        ha, hb = int(fdy_a < 0), int(fdy_b < 0)
-    else:
-        ha = _half(a[0] - o[0], a[1] - o[1])
-        hb = _half(b[0] - o[0], b[1] - o[1])
+    ha, hb = _half(o, a, fo, fa), _half(o, b, fo, fb)
     if ha != hb:
         return ha - hb
-    approx = (fa[0] - fo[0]) * fdy_b - fdy_a * (fb[0] - fo[0])
+    approx = (fa[0] - fo[0]) * (fb[1] - fo[1]) - (fa[1] - fo[1]) * (fb[0] - fo[0])
     if approx > _FILTER:
         return -1
     if approx < -_FILTER:
@@ -386,17 +422,25 @@ def _angle_cmp(o, a, b, fo, fa, fb):
     return -1 if c > 0 else (1 if c < 0 else 0)
 
 
+def _along(points, P, d):
+    """Points of a segment from P in direction d (barycentric Fractions), in order: by
+    their float projections, exactly when two of them are too close to tell apart."""
+    fd = (float(d[0]), float(d[1]))
+    fP = (float(P[1]), float(P[2]))
+    keyed = sorted(((float(b[1]) - fP[0]) * fd[0] + (float(b[2]) - fP[1]) * fd[1], b) for b in points)
+    if all(k2 - k1 > _FILTER for (k1, _), (k2, _) in zip(keyed[:-1], keyed[1:])):
+        return [b for _, b in keyed]
+    return sorted(points, key=lambda b: (b[1] - P[1]) * d[0] + (b[2] - P[2]) * d[1])
+
+
 def _crossing(g1, c1, g2, c2):
     """Barycentric point where g1 = c1 and g2 = c2 (linear in the triangle), or None.
 
-    Solved by Cramer's rule in integers: the rows are scaled to a common denominator."""
+    g1, g2 : 3 Python ints (corner values); c1, c2 : ints on the same scale. Cramer's rule
+    in integers."""
     # b0 + b1 + b2 = 1; sum b_k g1_k = c1; sum b_k g2_k = c2
-    d1 = _lcm_denominators(g1)
-    d2 = _lcm_denominators(g2)
-    r1 = [int(x * d1) for x in g1]
-    r2 = [int(x * d2) for x in g2]
-    m = [[1, 1, 1], r1, r2]
-    rhs = [1, int(c1 * d1), int(c2 * d2)]
+    m = [[1, 1, 1], list(g1), list(g2)]
+    rhs = [1, c1, c2]
     det = _det3(m)
     if det == 0:
         return None
@@ -409,21 +453,13 @@ def _crossing(g1, c1, g2, c2):
     return tuple(out)
 
 
-def _lcm_denominators(values):
-    d = 1
-    for x in values:
-        q = x.denominator
-        d = d * q // gcd(d, q)
-    return d
-
-
 def _det3(m):
     return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
             - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
 
 
-def _assemble(cells, piece_owner, iso_pieces, mesh, point_xyz, point_face, point_bary):
+def _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary):
     """Merge cells across non-isoline pieces inside the surface; read off polygons."""
     parent = list(range(len(cells)))
 
@@ -477,11 +513,13 @@ def _assemble(cells, piece_owner, iso_pieces, mesh, point_xyz, point_face, point
     used = sorted({p for f in faces for p in f})
     for i, p in enumerate(used):
         new_id[p] = i
-    V = np.array([point_xyz[p] for p in used]).reshape(-1, 3)
+    face = np.array([point_face[p] for p in used], dtype=np.int64)
+    bary = np.array([point_bary[p] for p in used], dtype=np.float64).reshape(-1, 3)
+    V = np.einsum("ik,ikj->ij", bary, mesh.V[mesh.F[face]])
     return IsolineMesh(
         V=V,
         faces=[np.array([new_id[p] for p in f], dtype=np.int64) for f in faces],
-        vertex_face=np.array([point_face[p] for p in used], dtype=np.int64),
-        vertex_barycentric=np.array([point_bary[p] for p in used]).reshape(-1, 3),
+        vertex_face=face,
+        vertex_barycentric=bary,
         n_open_regions=open_regions,
     )
