@@ -117,17 +117,24 @@ class _ConstrainedSolver:
         self._true = sp.bmat([[self.A, Cb.T], [Cb, None]], format="csr")
         self._rhs = np.r_[self.b, self.d, np.asarray(vals, dtype=float)]
         self._base = list(cols)
-        self._columns = {}
+        self._slot = {}  # variable -> its column K^-1 e_j in self._store
+        self._store = np.empty((self.n + self.m, 0))
 
-    def _column_block(self, cols):
-        missing = [j for j in cols if j not in self._columns]
+    def _column_slots(self, cols):
+        """(k,) int64 slots in ``self._store`` of the columns of the given variables."""
+        missing = [j for j in cols if j not in self._slot]
         if missing:
+            used = len(self._slot)
+            if used + len(missing) > self._store.shape[1]:
+                grown = np.empty((self.n + self.m, max(2 * self._store.shape[1], used + len(missing), 16)))
+                grown[:, :used] = self._store[:, :used]
+                self._store = grown
             E = np.zeros((self.n + self.m, len(missing)))
             E[missing, np.arange(len(missing))] = 1.0
-            W = self._lu.solve(E)
+            self._store[:, used:used + len(missing)] = self._lu.solve(E)
             for i, j in enumerate(missing):
-                self._columns[j] = W[:, i]
-        return np.stack([self._columns[j] for j in cols], axis=1) if cols else np.zeros((self.n + self.m, 0))
+                self._slot[j] = used + i
+        return np.array([self._slot[j] for j in cols], dtype=np.int64)
 
     def solve(self, fixed_cols=(), fixed_vals=()):
         fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)
@@ -155,16 +162,19 @@ class _ConstrainedSolver:
         nb = len(self._base)
         cols = fixed_cols[nb:]
         vals = np.asarray(fixed_vals[nb:], dtype=float)
-        W = self._column_block(cols)
+        slots = self._column_slots(cols)
         k = len(cols)
-        S = W[cols, :] + self.reg * np.eye(k) if k else None
+        W = self._store[:, :len(self._slot)]  # every stored column; the pending ones at slots
+        S = W[np.ix_(cols, slots)] + self.reg * np.eye(k) if k else None
 
         def apply(r1, r2):
             z0 = self._lu.solve(r1)
             if not k:
                 return z0, np.zeros(0)
             mu = np.linalg.solve(S, z0[cols] - r2)
-            return z0 - W @ mu, mu
+            weights = np.zeros(W.shape[1])
+            weights[slots] = mu
+            return z0 - W @ weights, mu
 
         z, mu = apply(self._rhs, vals)
         scale = max(1.0, np.abs(self._rhs).max(), np.abs(vals).max(initial=0))
