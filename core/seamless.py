@@ -57,7 +57,7 @@ class SeamlessIntegration:
     energy : float                     fitting energy.
     solves : int                       solves of the constrained system (1 without rounding;
                                        all share one factorization).
-    unrounded_singularities : int      singular values that could not be made integral
+    unrounded_singularities : int      singular vertices whose values could not all be made integral
                                        together with the others (round_singularities).
     flipped : int                      faces where the map (f0, f1) folds over (0 for n = 1).
     """
@@ -395,11 +395,11 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     x = system.solve()
     solves = 1
     unroundable, fixed = [], []
+    singular_vars = np.zeros(0, dtype=np.int64)
     if integral:
         # Singular values first: (I - Q) f = tau makes them half-integral for some integer
         # translations, so rounding them last could contradict the rounded translations.
         stages = []
-        singular_vars = np.zeros(0, dtype=np.int64)
         if round_singularities:
             singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
             singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
@@ -420,7 +420,9 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     tau = x[n_f_vars:].reshape(k_cut, n)
     residual = G @ (f @ U.T) - interleaved
     energy = float(np.sum(mass2[:, None] * residual ** 2))
-    unrounded = int(np.isin(unroundable, singular_vars).sum()) // n if integral and round_singularities else 0
+    off_grid = np.asarray(unroundable, dtype=np.int64)
+    off_grid = off_grid[np.isin(off_grid, singular_vars)]
+    unrounded = len(np.unique(cut.to_original[off_grid // n]))
     flipped = int(_flipped(G, f).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped)
