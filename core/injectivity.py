@@ -212,12 +212,15 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
 
     def line_search(y, direction, term, w):
         phi, _ = objective(y, term, w)
+        if not np.all(np.isfinite(direction)):
+            return y  # a singular system (nothing holds part of the region in place)
         t = 1.0
-        while t > 1e-4:
-            trial = y + t * direction
-            if objective(trial, term, w)[0] <= phi:
-                return trial
-            t *= 0.5
+        with np.errstate(over="ignore", invalid="ignore"):
+            while t > 1e-4:
+                trial = y + t * direction
+                if objective(trial, term, w)[0] <= phi:  # False for overflow (nan)
+                    return trial
+                t *= 0.5
         return y
 
     w = 1.0

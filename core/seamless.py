@@ -192,7 +192,7 @@ class _ConstrainedSolver:
         return z[: self.n], converged
 
 
-def _round_to_integers(system, x, stages, rounding):
+def _round_to_integers(system, x, stages, rounding, apart=None):
     """Fix variables to integers, stage by stage, re-solving after every choice.
 
     stages : list of (k,) int64 candidate variable ids. Candidates nearest an integer go
@@ -203,11 +203,20 @@ def _round_to_integers(system, x, stages, rounding):
     a batch stage that still meets a contradiction is redone greedily, since an earlier
     batch, consistent by itself, can leave a later value fractional; in earlier stages the
     value is left fractional (a singularity off the grid).
+    apart : ((k, n) int64, (k, n) int64), optional
+        Pairs of variable blocks (the functions at two nearby singular vertices) that
+        must not take identical values: a choice making them equal counts as a
+        contradiction (two singularities on one grid point collapse the quads between).
     Returns the solution, the number of solves, the candidates left fractional and the
     variables fixed.
     """
     fixed_cols, fixed_vals = [], []
     solves = 0
+
+    def collisions(y):
+        if apart is None:
+            return np.zeros(0, dtype=bool)
+        return np.all(np.abs(y[apart[0]] - y[apart[1]]) < 1e-9, axis=1)
 
     def try_fix(cols, vals):
         nonlocal x, solves
@@ -216,7 +225,7 @@ def _round_to_integers(system, x, stages, rounding):
         trial = system.solve(fixed_cols, fixed_vals)
         solves += 1
         # contradicting choices show up as violated seam conditions as much as fixed values
-        if system.violation(trial, fixed_cols, fixed_vals) < 1e-8:
+        if system.violation(trial, fixed_cols, fixed_vals) < 1e-8 and not np.any(collisions(trial) & ~collisions(x)):
             x = trial
             return True
         del fixed_cols[-len(cols):], fixed_vals[-len(cols):]
@@ -405,7 +414,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
             stages.append(singular_vars)
         stages.append(n_f_vars + np.arange(k_cut * n))
-        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding)
+        apart = None
+        if round_singularities:
+            apart = _nearby_singular_pairs(cut, matched.sing_local_cycles, 1.5 / scale, n)
+        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart)
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
@@ -426,6 +438,22 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     flipped = int(_flipped(G, f).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped)
+
+
+def _nearby_singular_pairs(cut, singular_vertices, distance, n):
+    """Variable blocks ((k, n), (k, n)) of cut copies of distinct singular vertices closer
+    than ``distance`` on the surface (straight-line distance of the original vertices)."""
+    from scipy.spatial import cKDTree
+
+    copies = np.flatnonzero(np.isin(cut.to_original, singular_vertices))
+    if copies.size < 2:
+        return None
+    pairs = cKDTree(cut.V[copies]).query_pairs(distance, output_type="ndarray")
+    pairs = pairs[cut.to_original[copies[pairs[:, 0]]] != cut.to_original[copies[pairs[:, 1]]]]
+    if len(pairs) == 0:
+        return None
+    a, b = copies[pairs[:, 0]], copies[pairs[:, 1]]
+    return a[:, None] * n + np.arange(n), b[:, None] * n + np.arange(n)
 
 
 def _flipped(G, f):

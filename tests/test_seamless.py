@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import core
 from conftest import load_field, load_mesh
@@ -194,3 +195,20 @@ def test_injectivity_needs_a_two_dimensional_map():
     field = core.principal_matching(core.power_field(tb, 2).to_raw())
     with pytest.raises(core.UnsupportedError, match="two independent functions"):
         core.seamless_integration(field, injective=True)
+
+
+def test_rounding_keeps_nearby_singularities_on_different_grid_points():
+    # four values that all round to 0: as two (u, v) blocks of nearby singular vertices
+    # they must not both land on the grid point (0, 0)
+    from core.seamless import _ConstrainedSolver, _round_to_integers
+
+    A = sp.identity(4, format="csr")
+    b = np.array([0.2, 0.1, 0.3, 0.05])
+    system = _ConstrainedSolver(A, sp.csr_matrix((0, 4)), b, np.zeros(0), 1e-12)
+    stages = [np.arange(4)]
+    together, _, _, _ = _round_to_integers(system, system.solve(), stages, "batch")
+    np.testing.assert_allclose(together, 0.0, atol=1e-12)
+    blocks = (np.array([[0, 1]]), np.array([[2, 3]]))
+    apart, _, left, _ = _round_to_integers(system, system.solve(), stages, "batch", blocks)
+    assert not left and np.allclose(apart, np.rint(apart), atol=1e-12)
+    assert np.abs(apart[:2] - apart[2:]).max() > 0.5
