@@ -178,15 +178,19 @@ class _ConstrainedSolver:
 
         z, mu = apply(self._rhs, vals)
         scale = max(1.0, np.abs(self._rhs).max(), np.abs(vals).max(initial=0))
-        converged = False
+        converged, previous = False, np.inf
         for _ in range(30):
             r1 = self._rhs - self._true @ z
             if k:
                 r1[cols] -= mu
             r2 = vals - z[cols] if k else np.zeros(0)
-            if max(np.abs(r1).max(), np.abs(r2).max(initial=0)) <= 1e-13 * scale:
+            residual = max(np.abs(r1).max(), np.abs(r2).max(initial=0))
+            if residual <= 1e-13 * scale:
                 converged = True
                 break
+            if residual > 0.5 * previous:
+                break  # stagnating: contradicting constraints, or a near-singular Schur system
+            previous = residual
             dz, dmu = apply(r1, r2)
             z, mu = z + dz, mu + dmu
         return z[: self.n], converged
