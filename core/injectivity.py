@@ -43,7 +43,7 @@ def jacobian_determinants(gx, gy, values):
     return a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
 
 
-def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, rings=2, max_rings=32,
+def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, rings=2, max_rings=8,
              max_iterations=40, progress=None):
     """Fold-free version of a constrained least-squares solution.
 
