@@ -144,9 +144,12 @@ class _ConstrainedSolver:
         else:
             self._rhs[self.n + self.m - nb:] = fixed_vals[:nb]
         z, converged = self._refined(fixed_cols, fixed_vals)
-        if not converged and len(fixed_cols) > len(self._base):
+        scale = max(1.0, np.abs(self._rhs).max(), np.abs(fixed_vals).max(initial=0))
+        if (not converged and len(fixed_cols) > len(self._base)
+                and self.violation(z, fixed_cols, fixed_vals) < 1e-6 * scale):
             # redundant pending constraints make the small Schur system near-singular:
-            # take them all into the factorized base instead
+            # take them all into the factorized base instead (a far-off result means
+            # contradicting constraints instead, which no factorization reconciles)
             self._factor(fixed_cols, fixed_vals)
             z, _ = self._refined(fixed_cols, fixed_vals)
         return z
