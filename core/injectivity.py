@@ -7,12 +7,17 @@ every seam condition kept exactly, until each face turns counter-clockwise. It m
 the integration's fitting energy plus a penalty ``w * sum_f c_f max(0, eps tau_f - det_f)^2``
 (``tau_f`` the target map's determinant, ``c_f = area_f / tau_f``) by Gauss-Newton steps
 with a growing weight ``w``, on the variables of a few rings of faces around the folds
-(the rest of the map stays as it is); the region grows when that is not enough.
+(the rest of the map stays as it is); the region grows when that is not enough. Once no
+face folds, a few steps with a log barrier in place of the penalty give back fitting
+energy. Faces that cannot be unfolded (e.g. all corners pinned by rounded values) are
+reported, and the others are untangled without them.
 """
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+from .linear_solvers import ConstrainedSolver
 
 
 def face_gradients(G, F):
@@ -65,8 +70,6 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, r
     -------
     x : (m,) float64, flipped : (nF,) bool faces still folded (all False on success).
     """
-    from .seamless import _ConstrainedSolver
-
     x = np.array(x, dtype=np.float64)
     nF, m = len(F), len(x)
     tau = np.maximum(np.abs(target_det), 1e-3 * np.mean(np.abs(target_det)))
@@ -99,7 +102,7 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, r
             free[(inner_vertices[:, None] * n + np.arange(n)).ravel()] = True
             free &= movable
             trial = _solve_region(A, b, C, x, free, np.flatnonzero(region & ~ignored), var, gx, gy, tau,
-                                  weight_per_face, margin, max_iterations, _ConstrainedSolver)
+                                  weight_per_face, margin, max_iterations)
             left = folded(determinants(trial))
             if (left & ~ignored).sum() < (flipped & ~ignored).sum():
                 x, flipped = trial, left
@@ -148,7 +151,7 @@ def _grow(F, faces, rings, n_vertices):
 
 
 def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, margin, max_iterations,
-                  solver_class, relax_iterations=8):
+                  relax_iterations=8):
     """Newton-type steps on the free variables for the faces ``faces`` (the ones that can
     change and count): a growing penalty until every face turns counter-clockwise, then a
     few steps with a barrier instead, which give back fitting energy while no face folds."""
@@ -205,7 +208,7 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
         H = Azz + sp.csr_matrix((H_vals.ravel(), (np.repeat(ia, 6, axis=1).ravel(), np.tile(ia, (1, 6)).ravel())),
                                 shape=(z.size, z.size))
         H = H.tocsr()
-        solver = solver_class(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
+        solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
         full = np.zeros(len(y))
         full[z] = _onto_null_space(Cz, solver.solve())
         return full

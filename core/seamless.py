@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .combing import combing, cut_mesh_with_singularities
 from .errors import FieldError, UnsupportedError
 from .injectivity import face_gradients, folded, untangle
+from .linear_solvers import ConstrainedSolver
 from .matching import principal_matching
 from .tangent_bundle import FaceTangentBundle
 from .trimesh import TriMesh
@@ -88,115 +88,6 @@ def _cyclic_shift(N, m):
     P = np.zeros((N, N))
     P[np.arange(N), (np.arange(N) + m) % N] = 1.0
     return P
-
-
-class _ConstrainedSolver:
-    """min x^T A x / 2 - b^T x subject to C x = d and to fixed values of chosen variables.
-
-    The base system K = [[A, C^T, E^T], [C, -reg I, 0], [E, 0, -reg I]] (E: variables fixed
-    when it was factorized) is quasi-definite. Variables fixed later enter through a dense
-    Schur complement over the columns K^-1 e_j, computed once per variable; past
-    ``max_pending`` of them the base is factorized again with all of them. Iterative
-    refinement against the unregularised system makes the result exact for consistent,
-    even redundant, constraints.
-    """
-
-    def __init__(self, A, C, b, d, reg, max_pending=300):
-        self.A, self.C, self.b, self.d, self.reg = A, C, b, d, reg
-        self.n = A.shape[0]
-        self.max_pending = max_pending
-        self._factor([], [])
-
-    def _factor(self, cols, vals):
-        n = self.n
-        E = sp.csr_matrix((np.ones(len(cols)), (np.arange(len(cols)), cols)), shape=(len(cols), n))
-        Cb = sp.vstack([self.C, E], format="csr")
-        self.m = Cb.shape[0]
-        K = sp.bmat([[self.A, Cb.T], [Cb, -self.reg * sp.identity(self.m)]], format="csc")
-        self._lu = spla.splu(K, permc_spec="COLAMD")
-        self._true = sp.bmat([[self.A, Cb.T], [Cb, None]], format="csr")
-        self._rhs = np.r_[self.b, self.d, np.asarray(vals, dtype=float)]
-        self._base = list(cols)
-        self._slot = {}  # variable -> its column K^-1 e_j in self._store
-        self._store = np.empty((self.n + self.m, 0))
-
-    def _column_slots(self, cols):
-        """(k,) int64 slots in ``self._store`` of the columns of the given variables."""
-        missing = [j for j in cols if j not in self._slot]
-        if missing:
-            used = len(self._slot)
-            if used + len(missing) > self._store.shape[1]:
-                grown = np.empty((self.n + self.m, max(2 * self._store.shape[1], used + len(missing), 16)))
-                grown[:, :used] = self._store[:, :used]
-                self._store = grown
-            E = np.zeros((self.n + self.m, len(missing)))
-            E[missing, np.arange(len(missing))] = 1.0
-            self._store[:, used:used + len(missing)] = self._lu.solve(E)
-            for i, j in enumerate(missing):
-                self._slot[j] = used + i
-        return np.array([self._slot[j] for j in cols], dtype=np.int64)
-
-    def solve(self, fixed_cols=(), fixed_vals=()):
-        fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)
-        nb = len(self._base)
-        if fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self.max_pending:
-            self._factor(fixed_cols, fixed_vals)
-        else:
-            self._rhs[self.n + self.m - nb:] = fixed_vals[:nb]
-        z, converged = self._refined(fixed_cols, fixed_vals)
-        scale = max(1.0, np.abs(self._rhs).max(), np.abs(fixed_vals).max(initial=0))
-        if (not converged and len(fixed_cols) > len(self._base)
-                and self.violation(z, fixed_cols, fixed_vals) < 1e-6 * scale):
-            # redundant pending constraints make the small Schur system near-singular:
-            # take them all into the factorized base instead (a far-off result means
-            # contradicting constraints instead, which no factorization reconciles)
-            self._factor(fixed_cols, fixed_vals)
-            z, _ = self._refined(fixed_cols, fixed_vals)
-        return z
-
-    def violation(self, z, fixed_cols=(), fixed_vals=()):
-        """Largest violation of the constraints (and fixed values) by a solution z."""
-        worst = np.abs(self.C @ z - self.d).max(initial=0.0)
-        if len(fixed_cols):
-            worst = max(worst, np.abs(z[list(fixed_cols)] - np.asarray(fixed_vals, dtype=float)).max())
-        return float(worst)
-
-    def _refined(self, fixed_cols, fixed_vals):
-        nb = len(self._base)
-        cols = fixed_cols[nb:]
-        vals = np.asarray(fixed_vals[nb:], dtype=float)
-        slots = self._column_slots(cols)
-        k = len(cols)
-        W = self._store[:, :len(self._slot)]  # every stored column; the pending ones at slots
-        S = W[np.ix_(cols, slots)] + self.reg * np.eye(k) if k else None
-
-        def apply(r1, r2):
-            z0 = self._lu.solve(r1)
-            if not k:
-                return z0, np.zeros(0)
-            mu = np.linalg.solve(S, z0[cols] - r2)
-            weights = np.zeros(W.shape[1])
-            weights[slots] = mu
-            return z0 - W @ weights, mu
-
-        z, mu = apply(self._rhs, vals)
-        scale = max(1.0, np.abs(self._rhs).max(), np.abs(vals).max(initial=0))
-        converged, previous = False, np.inf
-        for _ in range(30):
-            r1 = self._rhs - self._true @ z
-            if k:
-                r1[cols] -= mu
-            r2 = vals - z[cols] if k else np.zeros(0)
-            residual = max(np.abs(r1).max(), np.abs(r2).max(initial=0))
-            if residual <= 1e-13 * scale:
-                converged = True
-                break
-            if residual > 0.5 * previous:
-                break  # stagnating: contradicting constraints, or a near-singular Schur system
-            previous = residual
-            dz, dmu = apply(r1, r2)
-            z, mu = z + dz, mu + dmu
-        return z[: self.n], converged
 
 
 def _round_to_integers(system, x, stages, rounding, apart=None):
@@ -407,7 +298,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     b_full = np.r_[b, np.zeros(k_cut * n)]
     reg = 1e-10 * max(abs(A.diagonal()).max(), 1.0)
 
-    system = _ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
+    system = ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
     x = system.solve()
     solves = 1
     unroundable, fixed = [], []

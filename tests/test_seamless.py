@@ -200,11 +200,12 @@ def test_injectivity_needs_a_two_dimensional_map():
 def test_rounding_keeps_nearby_singularities_on_different_grid_points():
     # four values that all round to 0: as two (u, v) blocks of nearby singular vertices
     # they must not both land on the grid point (0, 0)
-    from core.seamless import _ConstrainedSolver, _round_to_integers
+    from core.linear_solvers import ConstrainedSolver
+    from core.seamless import _round_to_integers
 
     A = sp.identity(4, format="csr")
     b = np.array([0.2, 0.1, 0.3, 0.05])
-    system = _ConstrainedSolver(A, sp.csr_matrix((0, 4)), b, np.zeros(0), 1e-12)
+    system = ConstrainedSolver(A, sp.csr_matrix((0, 4)), b, np.zeros(0), 1e-12)
     stages = [np.arange(4)]
     together, _, _, _ = _round_to_integers(system, system.solve(), stages, "batch")
     np.testing.assert_allclose(together, 0.0, atol=1e-12)
