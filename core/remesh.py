@@ -34,6 +34,16 @@ class QuadRemesh:
     times: dict
 
 
+def _on_boundary(mesh, polygons):
+    """(nV,) bool: output vertices on the input's boundary (a zero barycentric coordinate
+    opposite a boundary edge)."""
+    face, bary = polygons.vertex_face, polygons.vertex_barycentric
+    on = np.zeros(len(face), dtype=bool)
+    for k in range(3):
+        on |= (bary[:, k] == 0) & mesh.is_boundary_edge[mesh.FE[face, (k + 1) % 3]]
+    return on
+
+
 def curvature_density(mesh, bundle, adaptive, smoothing=10):
     """(nF,) float64 per-face density multiplier for adaptive quads.
 
@@ -163,7 +173,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if pure and quads == 1.0 and polygons.n_open_regions == 0:
         message = f"{len(degrees)} quads."
     else:
+        on_boundary = _on_boundary(mesh, polygons)
+        along = sum(1 for f, d in zip(polygons.faces, degrees) if d != 4 and on_boundary[f].any())
         message = (f"Quad-dominant: {100 * quads:.1f}% of {len(degrees)} faces are quads"
+                   + (f"; {along} of the other polygons lie along the boundary" if along else "")
                    + ("" if pure else "; some singularities could not be placed on grid points")
                    + (f"; {polygons.n_open_regions} regions did not close" if polygons.n_open_regions else "")
                    + ".")

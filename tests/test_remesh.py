@@ -110,3 +110,15 @@ def test_symmetric_remesh_is_valid_and_refuses_a_wrong_plane():
     assert quality.manifold and quality.euler_characteristic == mesh.euler_characteristic
     with pytest.raises(core.FieldError, match="not mirror-symmetric"):
         core.quad_remesh(mesh, 800, symmetry=([0, 0, 0], [0.3, 1, 0]))
+
+
+def test_on_an_open_mesh_the_only_other_polygons_lie_along_the_boundary():
+    mesh = load_mesh("vase.off")
+    result = core.quad_remesh(mesh, 1500)
+    others = sum(len(f) != 4 for f in result.faces)
+    assert 0 < others < 0.05 * len(result.faces)
+    assert f"{others} of the other polygons lie along the boundary" in result.message
+    quality = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
+    assert quality.manifold and quality.flipped_faces == 0
+    assert quality.boundary_loops == len(mesh.boundary_loops)
+    assert quality.euler_characteristic == mesh.euler_characteristic
