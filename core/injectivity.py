@@ -38,13 +38,17 @@ def folded(det):
     return det <= 1e-8 * np.median(np.abs(det))
 
 
+def _jacobian(gx, gy, values):
+    """(nF, 2) d/dx and (nF, 2) d/dy of the map (f0, f1) per face, in the face's frame."""
+    return np.einsum("fk,fki->fi", gx, values), np.einsum("fk,fki->fi", gy, values)
+
+
 def jacobian_determinants(gx, gy, values):
     """(nF,) det of the map's Jacobian per face.
 
     gx, gy : (nF, 3) gradient coefficients; values : (nF, 3, 2) the map at the corners.
     """
-    a = np.einsum("fk,fki->fi", gx, values)  # d/dx of (f0, f1)
-    b = np.einsum("fk,fki->fi", gy, values)  # d/dy
+    a, b = _jacobian(gx, gy, values)
     return a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
 
 
@@ -169,9 +173,7 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
     c = weight_per_face[faces]
 
     def determinant_terms(y):
-        values = y[var[faces]]
-        a = np.einsum("fk,fki->fi", gxr, values)
-        bb = np.einsum("fk,fki->fi", gyr, values)
+        a, bb = _jacobian(gxr, gyr, y[var[faces]])
         det = a[:, 0] * bb[:, 1] - bb[:, 0] * a[:, 1]
         d0 = gxr * bb[:, 1:2] - gyr * a[:, 1:2]  # d det / d f0 at the corners
         d1 = a[:, 0:1] * gyr - bb[:, 0:1] * gxr  # d det / d f1

@@ -130,8 +130,7 @@ def _common_denominator(linked, floats, scale):
     for w, v in enumerate(linked):
         if v is not None:
             numerators[w] = [x.numerator * (D // x.denominator) for x in v]
-    largest = max((abs(int(x)) for x in numerators.ravel()), default=0)
-    if largest < 2 ** 52:  # family sums of a few of them stay exact in int64
+    if np.abs(numerators).max(initial=0) < 2 ** 52:  # family sums of a few of them stay exact in int64
         numerators = numerators.astype(np.int64)
     return numerators, D
 

@@ -15,10 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from .combing import combing, cut_mesh_with_singularities
 from .errors import FieldError, UnsupportedError
-from .injectivity import face_gradients, folded, untangle
+from .injectivity import face_gradients, folded, jacobian_determinants, untangle
 from .linear_solvers import ConstrainedSolver
 from .matching import principal_matching
 from .tangent_bundle import FaceTangentBundle
@@ -319,8 +320,9 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
-    if injective:
+    if n >= 2:
         gx, gy = face_gradients(G, cut.F)
+    if injective:
         t = interleaved @ U_pinv.T  # target gradients of the independent functions
         target_det = t[0::2, 0] * t[1::2, 1] - t[1::2, 0] * t[0::2, 1]
         keep_fixed = np.r_[np.asarray(fixed, dtype=np.int64), n_f_vars + np.arange(k_cut * n)]
@@ -333,7 +335,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     off_grid = np.asarray(unroundable, dtype=np.int64)
     off_grid = off_grid[np.isin(off_grid, singular_vars)]
     unrounded = len(np.unique(cut.to_original[off_grid // n]))
-    flipped = int(_flipped(G, f).sum()) if n >= 2 else 0
+    flipped = int(folded(jacobian_determinants(gx, gy, f[cut.F][:, :, :2])).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped)
 
@@ -341,8 +343,6 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
 def _nearby_singular_pairs(cut, singular_vertices, distance, n):
     """Variable blocks ((k, n), (k, n)) of cut copies of distinct singular vertices closer
     than ``distance`` on the surface (straight-line distance of the original vertices)."""
-    from scipy.spatial import cKDTree
-
     copies = np.flatnonzero(np.isin(cut.to_original, singular_vertices))
     if copies.size < 2:
         return None
@@ -352,10 +352,3 @@ def _nearby_singular_pairs(cut, singular_vertices, distance, n):
         return None
     a, b = copies[pairs[:, 0]], copies[pairs[:, 1]]
     return a[:, None] * n + np.arange(n), b[:, None] * n + np.arange(n)
-
-
-def _flipped(G, f):
-    """(nF,) bool: faces where the map (f0, f1) turns clockwise or collapses."""
-    g = G @ f[:, :2]
-    gx, gy = g[0::2], g[1::2]  # rows: x and y components of grad f0, grad f1
-    return folded(gx[:, 0] * gy[:, 1] - gy[:, 0] * gx[:, 1])
