@@ -125,23 +125,28 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, r
     return untangled, flipped
 
 
-def _onto_null_space(C, v):
-    """v minus its component in the row space of C: a stiff penalty leaves the KKT solve
-    slightly off the constraints, and the seams must stay exact. C C^T may be singular
-    (redundant rows): a regularised factorization with refinement gives the projection."""
+def _null_space_projector(C):
+    """v -> v minus its component in the row space of C: a stiff penalty leaves the KKT
+    solve slightly off the constraints, and the seams must stay exact. C C^T may be
+    singular (redundant rows): a regularised factorization (made once) with refinement
+    gives the projection."""
     if C.shape[0] == 0:
-        return v
+        return lambda v: v
     M = (C @ C.T).tocsc()
     delta = 1e-10 * max(abs(M.diagonal()).max(), 1.0)
     lu = spla.splu(M + delta * sp.identity(M.shape[0], format="csc"), permc_spec="MMD_AT_PLUS_A")
-    rhs = C @ v
-    y = np.zeros(M.shape[0])
-    for _ in range(20):
-        r = rhs - M @ y
-        if np.abs(r).max() <= 1e-15 * max(np.abs(rhs).max(), 1e-300):
-            break
-        y += lu.solve(r)
-    return v - C.T @ y
+
+    def project(v):
+        rhs = C @ v
+        y = np.zeros(M.shape[0])
+        for _ in range(20):
+            r = rhs - M @ y
+            if np.abs(r).max() <= 1e-15 * max(np.abs(rhs).max(), 1e-300):
+                break
+            y += lu.solve(r)
+        return v - C.T @ y
+
+    return project
 
 
 def _grow(F, faces, rings, n_vertices):
@@ -167,6 +172,7 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
     Azz = A[z][:, z]
     rows = np.unique(C[:, z].nonzero()[0])
     Cz = C[rows][:, z]
+    onto_constraints = _null_space_projector(Cz)
     face_vars = local[var[faces]].reshape(-1, 6)  # (nR, 6) local ids, -1 when not free
     gxr, gyr = gx[faces], gy[faces]
     eps = margin * tau[faces]
@@ -212,7 +218,7 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
         H = H.tocsr()
         solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
         full = np.zeros(len(y))
-        full[z] = _onto_null_space(Cz, solver.solve())
+        full[z] = onto_constraints(solver.solve())
         return full
 
     def line_search(y, direction, term, w):
