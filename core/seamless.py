@@ -21,6 +21,7 @@ from .combing import combing, cut_mesh_with_singularities
 from .errors import FieldError, UnsupportedError
 from .injectivity import face_gradients, folded, jacobian_determinants, untangle
 from .linear_solvers import ConstrainedSolver
+from .seam_lattice import seam_lattice
 from .matching import principal_matching
 from .tangent_bundle import FaceTangentBundle
 from .trimesh import TriMesh
@@ -91,17 +92,20 @@ def _cyclic_shift(N, m):
     return P
 
 
-def _round_to_integers(system, x, stages, rounding, apart=None):
+def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None):
     """Fix variables to integers, stage by stage, re-solving after every choice.
 
-    stages : list of (k,) int64 candidate variable ids. Candidates nearest an integer go
-    first (one per solve for "greedy", a quarter of the open ones for "batch"). A choice
-    that contradicts earlier ones is undone and retried one by one, then with the other
-    neighbouring integer (a seam path between two singularities couples the parity of
-    their values). In the last stage (the translations, which must all become integers)
-    a batch stage that still meets a contradiction is redone greedily, since an earlier
-    batch, consistent by itself, can leave a later value fractional; in earlier stages the
-    value is left fractional (a singularity off the grid).
+    stages : list of (k,) int64 candidate variable ids. Candidates nearest an admissible
+    integer go first (one per solve for "greedy", a quarter of the open ones for "batch").
+    lattice : SeamLattice, optional
+        The integer solutions of the seam conditions: every choice is taken from the
+        values a variable may still take (so it can always be completed), and fixing it
+        updates the lattice. Without it (non-integral reductions) a choice that
+        contradicts earlier ones is undone and retried one by one, then with the other
+        neighbouring integer; in the last stage (the translations, which must all become
+        integers) a batch stage that still meets a contradiction is redone greedily.
+        A candidate that cannot be fixed in an earlier stage is left fractional (a
+        singularity off the grid).
     apart : ((k, n) int64, (k, n) int64), optional
         Pairs of variable blocks (the functions at two nearby singular vertices) that
         must not take identical values: a choice making them equal counts as a
@@ -117,42 +121,72 @@ def _round_to_integers(system, x, stages, rounding, apart=None):
             return np.zeros(0, dtype=bool)
         return np.all(np.abs(y[apart[0]] - y[apart[1]]) < 1e-9, axis=1)
 
-    def try_fix(cols, vals):
+    def nearest(c):
+        """(value, step) nearest admissible value of variable c; step 0: determined."""
+        if lattice is None:
+            return float(np.rint(x[c])), 1
+        near, steps = lattice.nearest([c], x[[c]])
+        return float(near[0]), int(steps[0])
+
+    def try_fix(cols, vals=None):
+        """Fix cols (at vals, or each at its nearest admissible value) and re-solve."""
         nonlocal x, solves
-        fixed_cols.extend(cols)
-        fixed_vals.extend(vals)
+        saved = lattice.state() if lattice is not None else None
+        new_cols, new_vals = [], []
+        for i, c in enumerate(cols):
+            v, step = (vals[i], 1) if vals is not None else nearest(c)
+            if step == 0:
+                continue  # determined by the choices before it
+            if lattice is not None:
+                lattice.fix(c, v)
+            new_cols.append(int(c))
+            new_vals.append(float(v))
+        if not new_cols:
+            return True
+        fixed_cols.extend(new_cols)
+        fixed_vals.extend(new_vals)
         trial = system.solve(fixed_cols, fixed_vals)
         solves += 1
         # contradicting choices show up as violated seam conditions as much as fixed values
         if system.violation(trial, fixed_cols, fixed_vals) < 1e-8 and not np.any(collisions(trial) & ~collisions(x)):
             x = trial
             return True
-        del fixed_cols[-len(cols):], fixed_vals[-len(cols):]
+        del fixed_cols[-len(new_cols):], fixed_vals[-len(new_cols):]
+        if saved is not None:
+            lattice.restore(saved)
         return False
+
+    def distances(candidates):
+        if lattice is None:
+            return np.abs(x[candidates] - np.rint(x[candidates]))
+        near, steps = lattice.nearest(candidates, x[candidates])
+        return np.where(steps == 0, 0.0, np.abs(x[candidates] - near))
 
     unroundable = []
     for stage, candidates in enumerate(stages):
         last = stage == len(stages) - 1
-        start = (len(fixed_cols), x.copy())
+        start = (len(fixed_cols), x.copy(), lattice.state() if lattice is not None else None)
         greedy, restarted = rounding == "greedy", False
         skip = np.zeros(candidates.size, dtype=bool)
         while True:
-            distance = np.abs(x[candidates] - np.rint(x[candidates]))
+            distance = distances(candidates)
             open_ = np.flatnonzero((distance > 1e-10) & ~skip)
             if open_.size == 0:
                 break
             order = open_[np.argsort(distance[open_], kind="stable")]
             take = order[:1] if greedy else order[: max(1, open_.size // 4)]
-            if try_fix(candidates[take].tolist(), np.rint(x[candidates[take]]).tolist()):
+            if try_fix(candidates[take].tolist()):
                 continue
             if take.size > 1:
                 greedy = True
                 continue
-            value = x[candidates[take[0]]]
-            other = np.rint(value) + (1.0 if value > np.rint(value) else -1.0)
-            if try_fix([int(candidates[take[0]])], [float(other)]):
-                continue
-            if last and rounding == "batch" and not restarted:
+            c = int(candidates[take[0]])
+            value, step = nearest(c)
+            if step:
+                other = value + (step if x[c] > value else -step)
+                if try_fix([c], [other]):
+                    continue
+            if last and rounding == "batch" and not restarted and lattice is None:
                 restarted, greedy = True, True
                 del fixed_cols[start[0]:], fixed_vals[start[0]:]
                 x = start[1].copy()
@@ -274,10 +308,12 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                              "integrated across this field's seams.")
         Qs.append(Q)
     Q_edge = np.asarray(Qs).reshape(-1, n, n)[which.ravel()] if k_cut else np.zeros((0, n, n))
+    ends = []  # (vertex, wf, wg): f(wf) = Q_e f(wg) - tau_e at both ends of every cut edge
     for end in (0, 1):
         p = mesh.EV[cut_edges, end]
         wf = cut.F[f_face, np.argmax(mesh.F[f_face] == p[:, None], axis=1)]
         wg = cut.F[g_face, np.argmax(mesh.F[g_face] == p[:, None], axis=1)]
+        ends.append((p, wf, wg))
         for i in range(n):
             # sum_j Q[i, j] f_j(wg) - f_i(wf) - tau_i = 0
             row_ids = r + np.arange(k_cut) * n + i
@@ -316,7 +352,11 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         apart = None
         if round_singularities:
             apart = _nearby_singular_pairs(cut, matched.sing_local_cycles, 1.5 / scale, n)
-        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart)
+        vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
+        lattice = seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, np.r_[np.arange(k_cut), np.arange(k_cut)],
+                               Q_edge, matched.sing_local_cycles if round_singularities else [], cut.to_original,
+                               first[first < nVc])
+        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice)
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")

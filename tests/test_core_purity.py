@@ -2,6 +2,7 @@
 
 import ast
 import os
+import sys
 
 from conftest import ROOT
 
@@ -30,9 +31,7 @@ def test_core_has_no_blender_and_no_absolute_self_import():
                 problems.append(f"{path}:{line} imports Blender module {module}")
             if level == 0 and top == "core":
                 problems.append(f"{path}:{line} imports the core by absolute name")
-            if level == 0 and top not in {"numpy", "scipy", "__future__"} and top not in _STDLIB:
+            if level == 0 and top not in {"numpy", "scipy", "__future__"} and top not in sys.stdlib_module_names:
                 problems.append(f"{path}:{line} imports third-party module {module}")
     assert not problems, "\n".join(problems)
 
-
-_STDLIB = {"re", "dataclasses", "typing", "functools", "math", "os", "itertools", "collections", "fractions", "time"}

@@ -5,11 +5,10 @@ import core
 from conftest import load_mesh
 
 
-# Pure-quad rounding is not always reachable yet: values of singularities joined by one
-# seam path are coupled, and the greedy rounding can pick a contradicting parity
-# (spherers at 600 faces). The fallback (next test) covers that case.
-@pytest.mark.parametrize("name, target", [("bumpy.off", 600), ("bumpy.off", 800), ("spherers.obj", 800),
-                                          ("torus.obj", 600)])
+# Spherers at 600 faces needs the seam lattice: a free choice of its cones' values can
+# leave the last one half-integral.
+@pytest.mark.parametrize("name, target", [("bumpy.off", 600), ("bumpy.off", 800), ("spherers.obj", 600),
+                                          ("spherers.obj", 800), ("torus.obj", 600)])
 def test_pure_quad_remesh_of_closed_meshes(name, target):
     mesh = load_mesh(name)
     result = core.quad_remesh(mesh, target)

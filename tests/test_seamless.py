@@ -95,6 +95,24 @@ def test_rounding_singularities_puts_them_on_integer_points():
     assert seam_residuals(res, field)[0] < 1e-9
 
 
+@pytest.mark.parametrize("target", [400, 600, 1000])
+@pytest.mark.parametrize("rounding", ["batch", "greedy"])
+def test_coupled_singular_values_are_all_rounded(target, rounding):
+    # Spherers' eight cones are tied together through the cut: once seven are on grid
+    # points the last one's value is implied, and a free choice of the others can make it
+    # half-integral. Rounding one value at a time without the seam lattice left cones off
+    # the grid at 600 faces and then failed on the translations.
+    mesh = load_mesh("spherers.obj")
+    field = core.principal_matching(core.power_field(core.FaceTangentBundle(mesh), 4).to_raw())
+    res = core.seamless_integration(field, scale=np.sqrt(target / mesh.face_areas.sum()), round_singularities=True,
+                                    rounding=rounding)
+    assert res.unrounded_singularities == 0
+    values = res.functions[np.isin(res.cut.to_original, field.sing_local_cycles)]
+    assert np.abs(values - np.rint(values)).max() < 1e-9
+    assert np.abs(res.translations - np.rint(res.translations)).max() < 1e-9
+    assert seam_residuals(res, field)[0] < 1e-9
+
+
 @pytest.mark.parametrize("mesh_name", ["vase.off", "torus.obj"])
 @pytest.mark.parametrize("N", [2, 3, 4, 6, 7, 11])
 def test_every_N_integrates(mesh_name, N):

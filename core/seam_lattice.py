@@ -1,0 +1,350 @@
+"""The integer lattice of seamless rounding.
+
+Seamless integration asks for integer translations tau_e across the cut edges and, for
+pure-quad results, integer function values at the singular vertices. The seam
+conditions ``f(w_f) = Q_e f(w_g) - tau_e`` (one per cut edge end, Q_e an integer
+unimodular matrix) tie these integers together, and not every choice of integers that
+fits the real conditions is reachable: around a +1/4 singularity of a cross field
+``(I - R) f = sum of translations`` only has integer solutions f for translations of
+one parity, and a cone whose value is implied by the others can come out half-integral
+(spherers, rocker arm). Rounding one variable at a time cannot see that.
+
+:func:`seam_lattice` writes the integer solutions of the seam conditions as an affine
+lattice ``z = offset + basis @ y`` over the rounded variables (y integer), by exact
+integer elimination on the cut graph. :class:`SeamLattice` then tells, for any of those
+variables, which integers it may still take (``offset_k + g Z``, g the gcd of its basis
+row) and fixes one, updating the lattice by unimodular column operations, so that every
+choice stays extendable to a full integer solution.
+"""
+
+import heapq
+
+import numpy as np
+import scipy.sparse as sp
+
+_LIMIT = 2 ** 40  # coefficients beyond this would overflow int64 products
+
+
+class SeamLattice:
+    """Affine lattice ``z = offset + basis @ y`` (y integer) of integer variables.
+
+    variables : (K,) int64 ids of the variables in the solver's numbering.
+    offset : (K,) int64; basis : (K, r) int64.
+    """
+
+    def __init__(self, variables, basis):
+        self.variables = np.asarray(variables, dtype=np.int64)
+        self._row = {int(v): k for k, v in enumerate(self.variables)}
+        self.basis = np.ascontiguousarray(basis, dtype=np.int64)
+        self.offset = np.zeros(len(self.variables), dtype=np.int64)
+
+    @property
+    def rank(self):
+        return self.basis.shape[1]
+
+    def state(self):
+        return self.offset.copy(), self.basis.copy()
+
+    def restore(self, state):
+        self.offset, self.basis = state[0].copy(), state[1].copy()
+
+    def nearest(self, variables, values):
+        """Admissible values nearest ``values`` ((k,) float64) of the given variables, and
+        their spacings g ((k,) int64; 0 where a variable is already determined)."""
+        rows = [self._row[int(v)] for v in variables]
+        steps = (np.gcd.reduce(np.abs(self.basis[rows]), axis=1) if self.rank
+                 else np.zeros(len(rows), dtype=np.int64))
+        o = self.offset[rows]
+        g = np.maximum(steps, 1)
+        near = np.where(steps == 0, o, o + g * np.rint((np.asarray(values, float) - o) / g))
+        return near.astype(np.float64), steps
+
+    def fix(self, variable, value):
+        """Restrict the lattice to points where ``variable == value`` (an admissible value)."""
+        if value != int(value):
+            raise ValueError(f"{value} is not an integer")
+        k = self._row[int(variable)]
+        B = self.basis
+        cols = np.flatnonzero(B[k])
+        if cols.size == 0:
+            if int(self.offset[k]) != int(value):
+                raise ValueError("value not admissible")
+            return
+        # unimodular column operations until one column carries the gcd of the row
+        while cols.size > 1:
+            pivot = cols[np.argmin(np.abs(B[k, cols]))]
+            others = cols[cols != pivot]
+            q = B[k, others] // B[k, pivot]
+            B[:, others] -= B[:, [pivot]] * q[None, :]
+            cols = np.r_[pivot, others[B[k, others] != 0]]
+        c = int(cols[0])
+        y, rest = divmod(int(value) - int(self.offset[k]), int(B[k, c]))
+        if rest:
+            raise ValueError("value not admissible")
+        self.offset = self.offset + y * B[:, c]
+        self.basis = np.delete(B, c, axis=1)
+        if np.abs(self.basis).max(initial=0) > _LIMIT or np.abs(self.offset).max(initial=0) > _LIMIT:
+            raise OverflowError("seam lattice coefficients grew too large")
+
+
+def _unimodular_integer(Q):
+    """(k, n, n) int64 of integer matrices with determinant +-1, or None."""
+    Qi = np.rint(Q)
+    if np.abs(Q - Qi).max(initial=0) > 1e-12:
+        return None
+    if len(Q) and not np.allclose(np.abs(np.linalg.det(Qi)), 1.0):
+        return None
+    return Qi.astype(np.int64)
+
+
+def _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv):
+    """Express every cut copy of every cut vertex through the vertex's root copy.
+
+    Returns ``copies`` {copy: (vertex, A, T)} with f(copy) = A f(root) + sum_e T[e] tau_e,
+    and ``relations`` [(vertex, H, M)]: H f(root) + sum_e M[e] tau_e = 0 from the seam
+    conditions not used to reach the copies (a closed loop around an inner vertex).
+    A, H, T[e], M[e] : (n, n) int64.
+    """
+    eye = np.eye(n, dtype=np.int64)
+    copies, relations = {}, []
+    order = np.argsort(vertex, kind="stable")
+    bounds = np.flatnonzero(np.diff(vertex[order])) + 1
+    for group in np.split(order, bounds):
+        if group.size == 0:
+            continue
+        p = int(vertex[group[0]])
+        pending = list(group)
+        root = int(min(wf[group].min(), wg[group].min()))
+        copies[root] = (p, eye, {})
+        while pending:
+            progress = False
+            for i in list(pending):
+                a, b, e = int(wf[i]), int(wg[i]), int(edge[i])
+                if a in copies and b in copies:
+                    _, Aa, Ta = copies[a]
+                    _, Ab, Tb = copies[b]
+                    M = {k: v.copy() for k, v in Ta.items()}
+                    for k, v in Tb.items():
+                        M[k] = M.get(k, 0) - Q[e] @ v
+                    M[e] = M.get(e, 0) + eye
+                    relations.append((p, Aa - Q[e] @ Ab, M))
+                elif b in copies:  # f(a) = Q f(b) - tau
+                    _, Ab, Tb = copies[b]
+                    T = {k: Q[e] @ v for k, v in Tb.items()}
+                    T[e] = T.get(e, 0) - eye
+                    copies[a] = (p, Q[e] @ Ab, T)
+                elif a in copies:  # f(b) = Q^-1 (f(a) + tau)
+                    _, Aa, Ta = copies[a]
+                    T = {k: Qinv[e] @ v for k, v in Ta.items()}
+                    T[e] = T.get(e, 0) + Qinv[e]
+                    copies[b] = (p, Qinv[e] @ Aa, T)
+                else:
+                    continue
+                pending.remove(i)
+                progress = True
+            if not progress:  # copies in two separate loops (a non-manifold vertex)
+                raise _NotIntegral
+    return copies, relations
+
+
+def _eliminate(rows, n_cols):
+    """Sparse integer elimination of rows (dicts col -> int, each row = 0).
+
+    Pivots on coefficients +-1 only, so every eliminated column is an integer
+    combination of the others. Returns (expressions {col: {col: int}} in elimination
+    order, remaining rows without a unit coefficient).
+    """
+    col_rows = [set() for _ in range(n_cols)]
+    for i, row in enumerate(rows):
+        for c in row:
+            col_rows[c].add(i)
+    heap = [(len(r), i) for i, r in enumerate(rows)]
+    heapq.heapify(heap)
+    alive = set(range(len(rows)))
+    expressions = {}
+    while heap:
+        length, i = heapq.heappop(heap)
+        if i not in alive or length != len(rows[i]):
+            continue
+        row = rows[i]
+        if not row:
+            alive.discard(i)
+            continue
+        units = [c for c, v in row.items() if abs(v) == 1]
+        if not units:
+            continue  # may gain a unit coefficient when another row is substituted
+        c = min(units, key=lambda u: len(col_rows[u]))
+        s = row[c]
+        expr = {k: -s * v for k, v in row.items() if k != c}
+        expressions[c] = expr
+        alive.discard(i)
+        for k in row:
+            col_rows[k].discard(i)
+        for j in list(col_rows[c]):
+            other = rows[j]
+            a = other.pop(c)
+            for k, v in expr.items():
+                w = other.get(k, 0) + a * v
+                if w:
+                    if abs(w) > _LIMIT:
+                        raise OverflowError("seam lattice coefficients grew too large")
+                    other[k] = w
+                    col_rows[k].add(j)
+                else:
+                    other.pop(k, None)
+                    col_rows[k].discard(j)
+            heapq.heappush(heap, (len(other), j))
+        col_rows[c].clear()
+    hard = [rows[i] for i in alive if rows[i]]
+    return expressions, hard
+
+
+def _integer_kernel(H):
+    """(m, r) int64 basis of the integer kernel of the (h, m) integer matrix H, by
+    unimodular column operations."""
+    H = np.array(H, dtype=np.int64)
+    m = H.shape[1]
+    W = np.eye(m, dtype=np.int64)
+    alive = np.ones(m, dtype=bool)
+    for i in range(H.shape[0]):
+        cols = np.flatnonzero(alive & (H[i] != 0))
+        while cols.size > 1:
+            pivot = cols[np.argmin(np.abs(H[i, cols]))]
+            others = cols[cols != pivot]
+            q = H[i, others] // H[i, pivot]
+            H[:, others] -= H[:, [pivot]] * q[None, :]
+            W[:, others] -= W[:, [pivot]] * q[None, :]
+            cols = np.r_[pivot, others[H[i, others] != 0]]
+        if cols.size:
+            alive[cols[0]] = False  # g * y_c = 0 forces y_c = 0
+    if np.abs(W).max(initial=0) > _LIMIT:
+        raise OverflowError("seam lattice coefficients grew too large")
+    return W[:, alive]
+
+
+def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_vertices, to_original, gauge):
+    """Lattice of the integer translations (and values at ``integer_vertices``).
+
+    Parameters
+    ----------
+    n : int, functions per vertex; k_cut : int, cut edges; n_f_vars : int, first
+        translation variable (tau of cut edge e, function i is ``n_f_vars + e n + i``;
+        the value of function i at cut vertex w is ``w n + i``).
+    vertex, wf, wg, edge : (m,) int64, one seam condition per cut edge end:
+        ``f(wf) = Q_edge[edge] f(wg) - tau_edge`` at the original vertex ``vertex``.
+    Q_edge : (k_cut, n, n) float64
+    integer_vertices : (s,) int64 original vertices whose values are rounded too.
+    to_original : (nVc,) int64 original vertex of every cut vertex.
+    gauge : (c,) int64 cut vertices held at 0.
+
+    Returns
+    -------
+    SeamLattice over the translation variables and the variables of every cut copy of
+    the integer vertices, or None when the conditions are not integral (a reduction
+    whose shifts are not integer unimodular matrices), where rounding goes on without it.
+    """
+    Q = _unimodular_integer(np.asarray(Q_edge))
+    if Q is None:
+        return None
+    Qinv = np.rint(np.linalg.inv(Q)).astype(np.int64) if len(Q) else Q
+    try:
+        copies, relations = _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv)
+    except _NotIntegral:
+        return None
+    integer_vertices = np.unique(np.asarray(integer_vertices, dtype=np.int64))
+    root_slot = {int(p): s for s, p in enumerate(integer_vertices)}
+    n_cols = n * (k_cut + len(integer_vertices))
+    eye = np.eye(n, dtype=np.int64)
+    on_cut = {p for p, _, _ in copies.values()}
+    for p in integer_vertices:  # singular vertices off the cut: their single copy is the root
+        if int(p) not in on_cut:
+            w = int(np.flatnonzero(to_original == p)[0])
+            copies[w] = (int(p), eye, {})
+
+    rows = []
+
+    def add_rows(p, H, M):
+        integer = int(p) in root_slot
+        if not integer:
+            if np.any(H):
+                if round(abs(np.linalg.det(H))) != 0:
+                    return  # the vertex's real value absorbs the relation
+                raise _NotIntegral
+        for i in range(n):
+            row = {}
+            for e, Me in M.items():
+                for j in range(n):
+                    if Me[i, j]:
+                        row[e * n + j] = row.get(e * n + j, 0) + int(Me[i, j])
+            if integer:
+                base = n * (k_cut + root_slot[int(p)])
+                for j in range(n):
+                    if H[i, j]:
+                        row[base + j] = int(H[i, j])
+            row = {c: v for c, v in row.items() if v}
+            if row:
+                rows.append(row)
+
+    try:
+        for p, H, M in relations:
+            add_rows(p, H, M)
+        for w in np.asarray(gauge, dtype=np.int64):
+            if int(w) in copies:
+                p, A, T = copies[int(w)]
+                add_rows(p, A, T)
+    except _NotIntegral:
+        return None
+
+    expressions, hard = _eliminate(rows, n_cols)
+    free = np.setdiff1d(np.arange(n_cols), np.fromiter(expressions, dtype=np.int64, count=len(expressions)))
+    free_pos = {int(c): i for i, c in enumerate(free)}
+    # every column as an integer combination of the free columns (last eliminated first)
+    full = {int(c): {free_pos[int(c)]: 1} for c in free}
+    for c in reversed(list(expressions)):
+        combo = {}
+        for k, v in expressions[c].items():
+            for f, w in full[k].items():
+                combo[f] = combo.get(f, 0) + v * w
+        full[c] = {f: w for f, w in combo.items() if w}
+    U = _sparse_rows([full[c] for c in range(n_cols)], len(free))
+    # what is left: relations among free columns without unit coefficients
+    if hard:
+        Hd = np.zeros((len(hard), len(free)), dtype=np.int64)
+        for i, row in enumerate(hard):
+            for c, v in row.items():
+                Hd[i, free_pos[c]] = v
+        Y = _integer_kernel(Hd)
+    else:
+        Y = np.eye(len(free), dtype=np.int64)
+
+    # the rounded variables: translations, then every cut copy of the integer vertices
+    variables = [n_f_vars + np.arange(k_cut * n)]
+    copy_rows = []
+    integer_copies = sorted(w for w, (p, _, _) in copies.items() if p in root_slot)
+    for w in integer_copies:
+        p, A, T = copies[w]
+        base = n * (k_cut + root_slot[p])
+        for i in range(n):
+            row = {base + j: int(A[i, j]) for j in range(n) if A[i, j]}
+            for e, Te in T.items():
+                for j in range(n):
+                    if Te[i, j]:
+                        row[e * n + j] = row.get(e * n + j, 0) + int(Te[i, j])
+            copy_rows.append(row)
+        variables.append(w * n + np.arange(n))
+    Z = sp.vstack([sp.eye(k_cut * n, n_cols, dtype=np.int64, format="csr"),
+                   _sparse_rows(copy_rows, n_cols)], format="csr")
+    basis = (Z @ U) @ Y
+    return SeamLattice(np.concatenate(variables), np.asarray(basis, dtype=np.int64))
+
+
+class _NotIntegral(Exception):
+    pass
+
+
+def _sparse_rows(dict_rows, n_cols):
+    """csr int64 matrix from a list of {col: int} rows."""
+    indptr = np.cumsum([0] + [len(r) for r in dict_rows])
+    indices = np.fromiter((c for r in dict_rows for c in r), dtype=np.int64, count=int(indptr[-1]))
+    data = np.fromiter((v for r in dict_rows for v in r.values()), dtype=np.int64, count=int(indptr[-1]))
+    return sp.csr_matrix((data, indices, indptr), shape=(len(dict_rows), n_cols))

@@ -1,0 +1,48 @@
+import numpy as np
+import pytest
+
+from core.seam_lattice import SeamLattice, _eliminate, _integer_kernel
+
+
+def test_a_fixed_value_leaves_only_the_values_of_the_right_parity():
+    # z = (y0 + y1, y0 - y1): the integer points with z0 + z1 even, as around a +1/4 cone
+    lattice = SeamLattice([10, 11], [[1, 1], [1, -1]])
+    near, steps = lattice.nearest([10, 11], [2.6, 4.2])
+    assert list(near) == [3.0, 4.0] and list(steps) == [1, 1]
+    lattice.fix(10, 3)
+    near, steps = lattice.nearest([11], [4.2])
+    assert steps[0] == 2 and near[0] in (3.0, 5.0)
+    lattice.fix(11, near[0])
+    assert lattice.rank == 0
+    assert lattice.nearest([10, 11], [0.0, 0.0])[1].tolist() == [0, 0]
+    assert (lattice.offset[0] + lattice.offset[1]) % 2 == 0
+    with pytest.raises(ValueError):
+        SeamLattice([0, 1], [[1, 1], [1, -1]]).fix(0, 0.5)
+
+
+def test_state_restores_an_undone_choice():
+    lattice = SeamLattice([0, 1, 2], np.eye(3, dtype=np.int64))
+    saved = lattice.state()
+    lattice.fix(1, 7)
+    assert lattice.rank == 2 and lattice.offset[1] == 7
+    lattice.restore(saved)
+    assert lattice.rank == 3 and not lattice.offset.any()
+
+
+def test_integer_kernel():
+    H = np.array([[2, 1, 0, 0], [0, 0, 2, 2]])
+    W = _integer_kernel(H)
+    assert W.shape == (4, 2)
+    assert not (H @ W).any()
+    # a basis of the integer kernel, not of a sublattice: (1, -2, 0, 0) and (0, 0, 1, -1)
+    target = np.array([[1, -2, 0, 0], [0, 0, 1, -1]]).T
+    coefficients = np.linalg.lstsq(W.astype(float), target.astype(float), rcond=None)[0]
+    assert np.allclose(coefficients, np.rint(coefficients))
+    assert abs(round(np.linalg.det(coefficients))) == 1
+
+
+def test_elimination_pivots_on_unit_coefficients_only():
+    # z0 = z1 + z2, and 2 z1 = 2 z3 (no unit coefficient: stays for the kernel)
+    expressions, hard = _eliminate([{0: 1, 1: -1, 2: -1}, {1: 2, 3: -2}], 4)
+    assert list(expressions) == [0] and expressions[0] == {1: 1, 2: 1}
+    assert hard == [{1: 2, 3: -2}]
