@@ -92,7 +92,7 @@ def _cyclic_shift(N, m):
     return P
 
 
-def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None):
+def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None):
     """Fix variables to integers, stage by stage, re-solving after every choice.
 
     stages : list of (k,) int64 candidate variable ids. Candidates nearest an admissible
@@ -109,7 +109,11 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None):
     apart : ((k, n) int64, (k, n) int64), optional
         Pairs of variable blocks (the functions at two nearby singular vertices) that
         must not take identical values: a choice making them equal counts as a
-        contradiction (two singularities on one grid point collapse the quads between).
+        contradiction (two singularities on one grid point collapse the quads between),
+        except in the last stage with a lattice, where the translations left no choice.
+    relax : callable(variable) -> (SeamLattice, (k,) int64), optional
+        With a lattice: the lattice without the integrality of the vertex of a variable
+        that cannot be fixed in an earlier stage, and every variable of that vertex.
     Returns the solution, the number of solves, the candidates left fractional and the
     variables fixed.
     """
@@ -148,7 +152,8 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None):
         trial = system.solve(fixed_cols, fixed_vals)
         solves += 1
         # contradicting choices show up as violated seam conditions as much as fixed values
-        if system.violation(trial, fixed_cols, fixed_vals) < 1e-8 and not np.any(collisions(trial) & ~collisions(x)):
+        if system.violation(trial, fixed_cols, fixed_vals) < 1e-8 and not (
+                guard_collisions and np.any(collisions(trial) & ~collisions(x))):
             x = trial
             return True
         del fixed_cols[-len(new_cols):], fixed_vals[-len(new_cols):]
@@ -156,20 +161,27 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None):
             lattice.restore(saved)
         return False
 
-    def distances(candidates):
+    def distances(candidates, skip):
+        """Distance of every candidate to its nearest admissible value (0 where skipped)."""
+        out = np.zeros(candidates.size)
+        live = candidates[~skip]
         if lattice is None:
-            return np.abs(x[candidates] - np.rint(x[candidates]))
-        near, steps = lattice.nearest(candidates, x[candidates])
-        return np.where(steps == 0, 0.0, np.abs(x[candidates] - near))
+            out[~skip] = np.abs(x[live] - np.rint(x[live]))
+        else:
+            near, steps = lattice.nearest(live, x[live])
+            out[~skip] = np.where(steps == 0, 0.0, np.abs(x[live] - near))
+        return out
 
     unroundable = []
     for stage, candidates in enumerate(stages):
         last = stage == len(stages) - 1
+        # the translations must all become integers: a collision they force is kept
+        guard_collisions = not (last and lattice is not None)
         start = (len(fixed_cols), x.copy(), lattice.state() if lattice is not None else None)
         greedy, restarted = rounding == "greedy", False
         skip = np.zeros(candidates.size, dtype=bool)
         while True:
-            distance = distances(candidates)
+            distance = distances(candidates, skip)
             open_ = np.flatnonzero((distance > 1e-10) & ~skip)
             if open_.size == 0:
                 break
@@ -191,6 +203,19 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None):
                 del fixed_cols[start[0]:], fixed_vals[start[0]:]
                 x = start[1].copy()
                 skip[:] = False
+                continue
+            if lattice is not None and relax is not None and not last:
+                # leave this singular vertex off the grid: its values become real, so the
+                # lattice no longer forces them onto the grid (and onto another cone)
+                lattice, released = relax(c)
+                keep = ~np.isin(fixed_cols, released)
+                fixed_cols[:] = np.asarray(fixed_cols, dtype=np.int64)[keep].tolist()
+                fixed_vals[:] = np.asarray(fixed_vals)[keep].tolist()
+                for fc, fv in zip(fixed_cols, fixed_vals):
+                    lattice.fix(fc, fv)
+                gone = np.isin(candidates, released)
+                skip |= gone
+                unroundable.extend(candidates[gone].tolist())
                 continue
             skip[take] = True
             unroundable.extend(candidates[take].tolist())
@@ -353,10 +378,21 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         if round_singularities:
             apart = _nearby_singular_pairs(cut, matched.sing_local_cycles, 1.5 / scale, n)
         vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
-        lattice = seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, np.r_[np.arange(k_cut), np.arange(k_cut)],
-                               Q_edge, matched.sing_local_cycles if round_singularities else [], cut.to_original,
-                               first[first < nVc])
-        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice)
+        on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
+
+        def lattice_for(integer_vertices):
+            return seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, np.r_[np.arange(k_cut), np.arange(k_cut)],
+                                Q_edge, integer_vertices, cut.to_original, first[first < nVc])
+
+        def relax(variable):
+            nonlocal on_grid
+            p = cut.to_original[variable // n]
+            on_grid = on_grid[on_grid != p]
+            copies = np.flatnonzero(cut.to_original == p)
+            return lattice_for(on_grid), (copies[:, None] * n + np.arange(n)).ravel()
+
+        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice_for(on_grid),
+                                                          relax)
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
@@ -372,8 +408,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     tau = x[n_f_vars:].reshape(k_cut, n)
     residual = G @ (f @ U.T) - interleaved
     energy = float(np.sum(mass2[:, None] * residual ** 2))
-    off_grid = np.asarray(unroundable, dtype=np.int64)
-    off_grid = off_grid[np.isin(off_grid, singular_vars)]
+    singular_values = x[singular_vars]
+    off_grid = singular_vars[np.abs(singular_values - np.rint(singular_values)) > 1e-9]
     unrounded = len(np.unique(cut.to_original[off_grid // n]))
     flipped = int(folded(jacobian_determinants(gx, gy, f[cut.F][:, :, :2])).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,

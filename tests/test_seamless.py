@@ -113,6 +113,24 @@ def test_coupled_singular_values_are_all_rounded(target, rounding):
     assert seam_residuals(res, field)[0] < 1e-9
 
 
+def test_crowded_singularities_stay_off_the_grid_and_the_translations_still_round():
+    # The rocker arm's sharp features give 59 singularities on 1,250 triangles; at 800 faces
+    # some lie closer than a grid spacing and cannot take distinct grid points. Those stay
+    # off the grid (their values real) instead of failing the whole rounding.
+    mesh = load_mesh("rocker-arm1250.off")
+    bundle = core.FaceTangentBundle(mesh)
+    f_e, d_e = core.edge_constraints(mesh, core.sharp_edges(mesh, np.radians(40)))
+    field = core.principal_matching(core.power_field(bundle, 4, f_e, d_e).to_raw())
+    res = core.seamless_integration(field, scale=np.sqrt(800 / mesh.face_areas.sum()), round_singularities=True)
+    assert np.abs(res.translations - np.rint(res.translations)).max() < 1e-9
+    assert seam_residuals(res, field)[0] < 1e-9
+    singular = np.isin(res.cut.to_original, field.sing_local_cycles)
+    values = res.functions[singular]
+    on_grid = np.all(np.abs(values - np.rint(values)) < 1e-9, axis=1)
+    assert len(np.unique(res.cut.to_original[singular][~on_grid])) == res.unrounded_singularities
+    assert res.unrounded_singularities < len(field.sing_indices) // 10
+
+
 @pytest.mark.parametrize("mesh_name", ["vase.off", "torus.obj"])
 @pytest.mark.parametrize("N", [2, 3, 4, 6, 7, 11])
 def test_every_N_integrates(mesh_name, N):
