@@ -519,7 +519,8 @@ def test_parameterization_without_fold_overs(core):
 
 
 def test_singularities_that_cannot_all_be_on_grid_points_still_give_a_layout(core):
-    # on Suzanne the parities of the rounded singular values contradict the integer jumps
+    # at spacing 1 most of Suzanne's 126 singularities lie closer together than a grid
+    # spacing: they cannot all take distinct grid points
     ob = _make("suzanne", core)
     assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
     assert run(bpy.ops.directional.parameterize, ob, spacing=1.0, round_singularities=True) == {'FINISHED'}
