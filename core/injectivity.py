@@ -11,6 +11,14 @@ with a growing weight ``w``, on the variables of a few rings of faces around the
 face folds, a few steps with a log barrier in place of the penalty give back fitting
 energy. Faces that cannot be unfolded (e.g. all corners pinned by rounded values) are
 reported, and the others are untangled without them.
+
+Every face turning counter-clockwise is not enough: around a vertex the faces can wrap
+twice (their angles in the map add up to 4 pi, a branch point), and the quads there
+overlap just as at a fold. Such vertices count as folds. Where unfolding leaves them, a
+second phase adds the penalty ``w * sum_f area_f / |T_f|^2 max(0, rho |T_f|^2 - <T_f, J_f>)^2``
+on the faces around them, which keeps each face's Jacobian J_f within about a quarter
+turn of its target T_f (``<T_f, J_f>`` is linear in the values); a double wrap must break
+that somewhere. The iterate with the fewest faces left is kept.
 """
 
 import numpy as np
@@ -43,6 +51,23 @@ def _jacobian(gx, gy, values):
     return np.einsum("fk,fki->fi", gx, values), np.einsum("fk,fki->fi", gy, values)
 
 
+def branch_vertices(F, values, check):
+    """(nV,) bool: checked vertices where the faces around wrap more than once.
+
+    F : (nF, 3) int64 vertex of every corner (the original vertex, so that faces on both
+    sides of a cut add up; valid where the cut's transitions are rotations).
+    values : (nF, 3, 2) the map at the corners; check : (nV,) bool vertices whose angles
+    must add up to 2 pi.
+    """
+    angles = np.empty(F.shape)
+    for k in range(3):
+        u = values[:, (k + 1) % 3] - values[:, k]
+        v = values[:, (k + 2) % 3] - values[:, k]
+        angles[:, k] = np.arctan2(np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]), np.einsum("fi,fi->f", u, v))
+    total = np.bincount(F.ravel(), angles.ravel(), minlength=len(check))
+    return check & (total > 3 * np.pi)
+
+
 def jacobian_determinants(gx, gy, values):
     """(nF,) det of the map's Jacobian per face.
 
@@ -52,7 +77,7 @@ def jacobian_determinants(gx, gy, values):
     return a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
 
 
-def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, rings=2, max_rings=8,
+def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, margin=0.01, rings=2, max_rings=8,
              max_iterations=40, progress=None):
     """Fold-free version of a constrained least-squares solution.
 
@@ -65,19 +90,24 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, r
     fixed : (k,) int64              variables that must not change.
     F : (nF, 3) int64               cut faces; n : int functions per vertex (>= 2).
     gx, gy : (nF, 3) float64        from :func:`face_gradients`.
-    target_det, masses : (nF,)      the target map's determinant and the face areas.
-    margin : float                  the penalty pushes det above ``margin * target_det``.
+    target : (nF, 2, 2) float64     the target Jacobian per face (row i: gradient of f_i).
+    masses : (nF,) float64          face areas.
+    winding : ((nF, 3) int64, (nV,) bool), optional
+                                    the vertex of every corner and the vertices whose faces
+                                    must wrap once (:func:`branch_vertices`).
+    margin : float                  the penalty pushes det above ``margin * det(target)``.
     rings, max_rings : int          rings of faces around the folds that may move: ``rings``
                                     first, doubled while folds are left, up to ``max_rings``.
 
     Returns
     -------
-    x : (m,) float64, flipped : (nF,) bool faces still folded (all False on success).
+    x : (m,) float64, flipped : (nF,) bool faces still folded or around a branch point
+    (all False on success).
     """
     x = np.array(x, dtype=np.float64)
     nF, m = len(F), len(x)
+    target_det = target[:, 0, 0] * target[:, 1, 1] - target[:, 0, 1] * target[:, 1, 0]
     tau = np.maximum(np.abs(target_det), 1e-3 * np.mean(np.abs(target_det)))
-    weight_per_face = masses / tau
     movable = np.ones(m, dtype=bool)
     movable[np.asarray(fixed, dtype=np.int64)] = False
     var = F[:, :, None] * n + np.arange(2)  # (nF, 3, 2) map variables per corner
@@ -85,12 +115,20 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, r
     A = sp.csr_matrix(A)
     C = sp.csr_matrix(C)
 
-    def determinants(y):
-        return jacobian_determinants(gx, gy, y[var])
+    def around_branch_points(y):
+        """(nF,) bool faces that touch a vertex where the faces wrap twice."""
+        if winding is None:
+            return np.zeros(nF, dtype=bool)
+        corner_vertex, check = winding
+        return branch_vertices(corner_vertex, y[var], check)[corner_vertex].any(axis=1)
+
+    def not_injective(y):
+        """(nF,) bool faces that fold, or that touch a vertex where the faces wrap twice."""
+        return folded(jacobian_determinants(gx, gy, y[var])) | around_branch_points(y)
 
     def run(x, ignored):
         """Untangle every folded face but the ignored ones; returns x and the faces left."""
-        flipped = folded(determinants(x))
+        flipped = not_injective(x)
         start = int(flipped.sum())
         size, previous = rings, None
         while (flipped & ~ignored).any():
@@ -105,9 +143,10 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target_det, masses, margin=0.01, r
             inner_vertices = np.flatnonzero(~outside)
             free[(inner_vertices[:, None] * n + np.arange(n)).ravel()] = True
             free &= movable
-            trial = _solve_region(A, b, C, x, free, np.flatnonzero(region & ~ignored), var, gx, gy, tau,
-                                  weight_per_face, margin, max_iterations)
-            left = folded(determinants(trial))
+            trial = _solve_region(A, b, C, x, free, np.flatnonzero(region & ~ignored), var, gx, gy, tau, target,
+                                  masses, margin, max_iterations, not_injective,
+                                  lambda y: _grow(F, around_branch_points(y), 1, n_vertices))
+            left = not_injective(trial)
             if (left & ~ignored).sum() < (flipped & ~ignored).sum():
                 x, flipped = trial, left
             report(1.0 - flipped.sum() / max(start, 1), f"{int(flipped.sum())} folded faces left")
@@ -159,11 +198,13 @@ def _grow(F, faces, rings, n_vertices):
     return region
 
 
-def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, margin, max_iterations,
-                  relax_iterations=8):
+def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, margin, max_iterations,
+                  not_injective, wrapping, relax_iterations=8, rho=0.1):
     """Newton-type steps on the free variables for the faces ``faces`` (the ones that can
-    change and count): a growing penalty until every face turns counter-clockwise, then a
-    few steps with a barrier instead, which give back fitting energy while no face folds."""
+    change and count): growing penalties until the map is locally injective there
+    (``not_injective``), then a few steps with a barrier instead, which give back fitting
+    energy while no face folds. The quarter-turn penalty holds on the faces that
+    ``wrapping(y)`` ((nF,) bool) has marked at any step (around branch points)."""
     z = np.flatnonzero(free)
     if z.size == 0:
         return x
@@ -176,7 +217,12 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
     face_vars = local[var[faces]].reshape(-1, 6)  # (nR, 6) local ids, -1 when not free
     gxr, gyr = gx[faces], gy[faces]
     eps = margin * tau[faces]
-    c = weight_per_face[faces]
+    c = masses[faces] / tau[faces]
+    # <T, J> = sum over the corners of (gx t_i,x + gy t_i,y) f_i: constant derivatives
+    T = target[faces]
+    alignment_grad = (gxr[:, :, None] * T[:, None, :, 0] + gyr[:, :, None] * T[:, None, :, 1]).reshape(-1, 6)
+    t2 = np.einsum("fij,fij->f", T, T)
+    turning = np.zeros(len(faces), dtype=bool)
 
     def determinant_terms(y):
         a, bb = _jacobian(gxr, gyr, y[var[faces]])
@@ -185,36 +231,46 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
         d1 = a[:, 0:1] * gyr - bb[:, 0:1] * gxr  # d det / d f1
         return det, np.stack([d0, d1], axis=2).reshape(-1, 6)
 
-    def penalty(det, w):
-        """value, first and (Gauss-Newton) second derivative per face in det."""
-        short = np.maximum(eps - det, 0.0)
-        return w * c * short ** 2, -2 * w * c * short, 2 * w * c * (short > 0)
+    def alignment(y):
+        return np.einsum("fk,fk->f", alignment_grad, y[var[faces]].reshape(-1, 6))
 
-    def barrier(det, w):
+    def penalty(y, w):
+        """Per face: value, and first and (Gauss-Newton) second derivatives along the
+        det and alignment directions: ((value), [(first, second, direction)])."""
+        det, det_grad = determinant_terms(y)
+        short = np.maximum(eps - det, 0.0)
+        turned = np.maximum(rho * t2 - alignment(y), 0.0)
+        c_align = np.where(turning, masses[faces] / np.maximum(t2, 1e-300), 0.0)
+        value = w * c * short ** 2 + w * c_align * turned ** 2
+        return value, [(-2 * w * c * short, 2 * w * c * (short > 0), det_grad),
+                       (-2 * w * c_align * turned, 2 * w * c_align * (turned > 0), alignment_grad)]
+
+    def barrier(y, w):
+        det, det_grad = determinant_terms(y)
         with np.errstate(divide="ignore", invalid="ignore"):
             r = np.log(np.where(det > 0, det, np.nan) / eps)
         low = det < eps
         value = np.where(det > 0, np.where(low, w * c * r ** 2, 0.0), np.inf)
         first = np.where(low, 2 * w * c * r / det, 0.0)
         second = np.where(low, 2 * w * c * (1 - r) / det ** 2, 0.0)
-        return value, np.nan_to_num(first), np.nan_to_num(second)
+        return value, [(np.nan_to_num(first), np.nan_to_num(second), det_grad)]
 
     def objective(y, term, w):
-        det, _ = determinant_terms(y)
-        return 0.5 * y @ (A @ y) - b @ y + term(det, w)[0].sum(), det
+        return 0.5 * y @ (A @ y) - b @ y + term(y, w)[0].sum()
 
     def step(y, term, w):
-        det, grad = determinant_terms(y)
-        _, first, second = term(det, w)
+        _, parts = term(y, w)
         g = (A @ y - b)[z]
         ids = face_vars
         ok = ids >= 0
-        np.add.at(g, ids[ok], (first[:, None] * grad)[ok])
-        ga = np.where(ok, grad, 0.0)
         ia = np.where(ok, ids, 0)
-        H_vals = second[:, None, None] * ga[:, :, None] * ga[:, None, :]
-        H = Azz + sp.csr_matrix((H_vals.ravel(), (np.repeat(ia, 6, axis=1).ravel(), np.tile(ia, (1, 6)).ravel())),
-                                shape=(z.size, z.size))
+        H = Azz
+        for first, second, grad in parts:
+            np.add.at(g, ids[ok], (first[:, None] * grad)[ok])
+            ga = np.where(ok, grad, 0.0)
+            H_vals = second[:, None, None] * ga[:, :, None] * ga[:, None, :]
+            H = H + sp.csr_matrix((H_vals.ravel(), (np.repeat(ia, 6, axis=1).ravel(), np.tile(ia, (1, 6)).ravel())),
+                                  shape=(z.size, z.size))
         H = H.tocsr()
         solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
         full = np.zeros(len(y))
@@ -222,24 +278,37 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, weight_per_face, ma
         return full
 
     def line_search(y, direction, term, w):
-        phi, _ = objective(y, term, w)
+        phi = objective(y, term, w)
         if not np.all(np.isfinite(direction)):
             return y  # a singular system (nothing holds part of the region in place)
         t = 1.0
         with np.errstate(over="ignore", invalid="ignore"):
             while t > 1e-4:
                 trial = y + t * direction
-                if objective(trial, term, w)[0] <= phi:  # False for overflow (nan)
+                if objective(trial, term, w) <= phi:  # False for overflow (nan)
                     return trial
                 t *= 0.5
         return y
 
-    w = 1.0
-    for _ in range(max_iterations):
-        if np.all(determinant_terms(x)[0] > 0):
-            break
-        x = line_search(x, step(x, penalty, w), penalty, w)
-        w = min(4.0 * w, 1e6)
+    best, fewest = x, int(not_injective(x)[faces].sum())
+    for wrapped_phase in (False, True):
+        # first unfold; then, where faces wrap twice, turn them back towards their targets
+        if wrapped_phase:
+            turning |= wrapping(x)[faces]
+            if not turning.any():
+                break
+        w = 1.0
+        for _ in range(max_iterations):
+            if fewest == 0 or not wrapped_phase and np.all(determinant_terms(x)[0] > 0):
+                break
+            x = line_search(x, step(x, penalty, w), penalty, w)
+            w = min(4.0 * w, 1e6)
+            left = int(not_injective(x)[faces].sum())
+            if left < fewest:
+                best, fewest = x, left
+            if wrapped_phase:
+                turning |= wrapping(x)[faces]
+    x = best
     if np.all(determinant_terms(x)[0] > 0):
         for _ in range(relax_iterations):
             x = line_search(x, step(x, barrier, 1.0), barrier, 1.0)

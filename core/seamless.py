@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 
 from .combing import combing, cut_mesh_with_singularities
 from .errors import FieldError, UnsupportedError
-from .injectivity import face_gradients, folded, jacobian_determinants, untangle
+from .injectivity import branch_vertices, face_gradients, folded, jacobian_determinants, untangle
 from .linear_solvers import ConstrainedSolver
 from .seam_lattice import seam_lattice
 from .matching import principal_matching
@@ -61,7 +61,8 @@ class SeamlessIntegration:
                                        all share one factorization).
     unrounded_singularities : int      singular vertices whose values could not all be made integral
                                        together with the others (round_singularities).
-    flipped : int                      faces where the map (f0, f1) folds over (0 for n = 1).
+    flipped : int                      faces where the map (f0, f1) is not locally injective: they
+                                       fold over, or wrap twice around a vertex (0 for n = 1).
     """
 
     cut: object
@@ -398,12 +399,14 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
     if n >= 2:
         gx, gy = face_gradients(G, cut.F)
+    if n >= 2:
+        winding = (mesh.F, _must_wrap_once(mesh, cut, matched.sing_local_cycles, Q_edge))
     if injective:
         t = interleaved @ U_pinv.T  # target gradients of the independent functions
-        target_det = t[0::2, 0] * t[1::2, 1] - t[1::2, 0] * t[0::2, 1]
+        target = np.stack([t[0::2, :2], t[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
         keep_fixed = np.r_[np.asarray(fixed, dtype=np.int64), n_f_vars + np.arange(k_cut * n)]
-        x, _ = untangle(A_full, b_full, base_C, x, keep_fixed, cut.F, n, gx, gy, target_det,
-                        bundle.masses, progress=progress)
+        x, _ = untangle(A_full, b_full, base_C, x, keep_fixed, cut.F, n, gx, gy, target,
+                        bundle.masses, winding, progress=progress)
     f = x[:n_f_vars].reshape(nVc, n)
     tau = x[n_f_vars:].reshape(k_cut, n)
     residual = G @ (f @ U.T) - interleaved
@@ -411,9 +414,28 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     singular_values = x[singular_vars]
     off_grid = singular_vars[np.abs(singular_values - np.rint(singular_values)) > 1e-9]
     unrounded = len(np.unique(cut.to_original[off_grid // n]))
-    flipped = int(folded(jacobian_determinants(gx, gy, f[cut.F][:, :, :2])).sum()) if n >= 2 else 0
+    flipped = 0
+    if n >= 2:
+        values = f[cut.F][:, :, :2]
+        bad = folded(jacobian_determinants(gx, gy, values))
+        bad |= branch_vertices(winding[0], values, winding[1])[winding[0]].any(axis=1)
+        flipped = int(bad.sum())
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped)
+
+
+def _must_wrap_once(mesh, cut, singular_vertices, Q_edge):
+    """(nV,) bool inner regular vertices around which the map (f0, f1) must wrap exactly
+    once: all of them where the cut's transitions of (f0, f1) are rotations (angles add up
+    across the cut), otherwise those off the cut."""
+    check = ~mesh.is_boundary_vertex & mesh.is_referenced
+    check[np.asarray(singular_vertices, dtype=np.int64)] = False
+    Q2 = Q_edge[:, :2, :2]
+    rotations = (np.abs(Q_edge[:, :2, 2:]).max(initial=0) < 1e-12 and np.abs(Q_edge[:, 2:, :2]).max(initial=0) < 1e-12
+                 and np.allclose(np.einsum("kij,kil->kjl", Q2, Q2), np.eye(2)))
+    if not rotations:
+        check &= np.bincount(cut.to_original, minlength=len(check)) == 1
+    return check
 
 
 def _nearby_singular_pairs(cut, singular_vertices, distance, n):

@@ -181,10 +181,11 @@ def count_folded(result):
     return int(np.sum(area <= 1e-8 * np.median(np.abs(area))))
 
 
-@pytest.mark.parametrize("density, round_singularities", [(15, False), (15, True), (25, False), (25, True)])
-def test_locally_injective_map_has_no_folds_and_keeps_its_integers(density, round_singularities):
-    field = core.principal_matching(load_field("torus.rawfield"))
-    scale = density / field.bundle.mesh.bounding_box_diagonal
+@pytest.mark.parametrize("round_singularities", [False, True])
+def test_locally_injective_map_has_no_folds_and_keeps_its_integers(round_singularities):
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    mesh = field.bundle.mesh
+    scale = 10 / mesh.bounding_box_diagonal
     plain = core.seamless_integration(field, scale=scale, round_singularities=round_singularities)
     untangled = core.seamless_integration(field, scale=scale, round_singularities=round_singularities,
                                           injective=True)
@@ -200,6 +201,24 @@ def test_locally_injective_map_has_no_folds_and_keeps_its_integers(density, roun
     moved = np.abs(untangled.functions - plain.functions).max(axis=1) > 1e-9
     assert moved.mean() < 0.5
     assert plain.energy < untangled.energy < 1.5 * plain.energy
+    # and the isolines close into a mesh of the surface's topology
+    polygons = core.mesh_isolines(untangled, mesh, field.sing_local_cycles)
+    assert polygons.n_open_regions == 0
+    quality = core.mesh_quality(polygons.V, polygons.faces, mesh, samples=1000)
+    assert quality.manifold and quality.euler_characteristic == mesh.euler_characteristic
+
+
+def test_a_fan_that_wraps_twice_is_a_branch_point():
+    # eight triangles around vertex 0 whose images turn counter-clockwise, once or twice
+    F = np.array([[0, 1 + k, 1 + (k + 1) % 8] for k in range(8)])
+    check = np.r_[True, np.zeros(8, dtype=bool)]
+    for turns, expected in ((1, False), (2, True)):
+        angle = 2 * np.pi * turns * np.arange(8) / 8
+        ring = np.c_[np.cos(angle), np.sin(angle)]
+        values = np.concatenate([np.zeros((9, 2))[:1], ring])[F]
+        det = np.cross(values[:, 1] - values[:, 0], values[:, 2] - values[:, 0])
+        assert np.all(det > 0)  # no face folds either way
+        assert core.injectivity.branch_vertices(F, values, check)[0] == expected
 
 
 def test_injectivity_leaves_fold_free_maps_alone():
