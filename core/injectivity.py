@@ -126,6 +126,36 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
         """(nF,) bool faces that fold, or that touch a vertex where the faces wrap twice."""
         return folded(jacobian_determinants(gx, gy, y[var])) | around_branch_points(y)
 
+    reference = np.median(np.abs(jacobian_determinants(gx, gy, x[var])))
+
+    def local_checks(faces):
+        """The tests of :func:`not_injective` for the given faces only, on the faces that
+        share a vertex with them: (y -> (k,) bool not injective, y -> (k,) bool within a
+        ring of a branch point)."""
+        chosen = np.zeros(nF, dtype=bool)
+        chosen[faces] = True
+        near = np.flatnonzero(_grow(F, chosen, 1, n_vertices))
+        at = np.searchsorted(near, faces)
+        F_near = F[near]
+
+        def branch_faces(values):
+            if winding is None:
+                return np.zeros(len(near), dtype=bool)
+            corner_vertex = winding[0][near]
+            return branch_vertices(corner_vertex, values, winding[1])[corner_vertex].any(axis=1)
+
+        def bad(y):
+            values = y[var[near]]
+            det = jacobian_determinants(gx[near], gy[near], values)
+            return ((det <= 1e-8 * reference) | branch_faces(values))[at]
+
+        def wrapping(y):
+            touched = np.zeros(n_vertices, dtype=bool)
+            touched[F_near[branch_faces(y[var[near]])].ravel()] = True
+            return touched[F_near].any(axis=1)[at]
+
+        return bad, wrapping
+
     def run(x, ignored):
         """Untangle every folded face but the ignored ones; returns x and the faces left."""
         flipped = not_injective(x)
@@ -143,9 +173,9 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
             inner_vertices = np.flatnonzero(~outside)
             free[(inner_vertices[:, None] * n + np.arange(n)).ravel()] = True
             free &= movable
-            trial = _solve_region(A, b, C, x, free, np.flatnonzero(region & ~ignored), var, gx, gy, tau, target,
-                                  masses, margin, max_iterations, not_injective,
-                                  lambda y: _grow(F, around_branch_points(y), 1, n_vertices))
+            faces = np.flatnonzero(region & ~ignored)
+            trial = _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, margin, max_iterations,
+                                  *local_checks(faces))
             left = not_injective(trial)
             if (left & ~ignored).sum() < (flipped & ~ignored).sum():
                 x, flipped = trial, left
@@ -199,18 +229,23 @@ def _grow(F, faces, rings, n_vertices):
 
 
 def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, margin, max_iterations,
-                  not_injective, wrapping, relax_iterations=8, rho=0.1):
+                  bad, wrapping, relax_iterations=8, rho=0.1):
     """Newton-type steps on the free variables for the faces ``faces`` (the ones that can
     change and count): growing penalties until the map is locally injective there
-    (``not_injective``), then a few steps with a barrier instead, which give back fitting
-    energy while no face folds. The quarter-turn penalty holds on the faces that
-    ``wrapping(y)`` ((nF,) bool) has marked at any step (around branch points)."""
+    (``bad(y)``, (k,) bool per face, all False), then a few steps with a barrier instead,
+    which give back fitting energy while no face folds. The quarter-turn penalty holds on
+    the faces that ``wrapping(y)`` ((k,) bool) has marked at any step (around branch
+    points)."""
     z = np.flatnonzero(free)
     if z.size == 0:
         return x
     local = np.full(len(x), -1, dtype=np.int64)
     local[z] = np.arange(z.size)
     Azz = A[z][:, z]
+    # the energy as a function of the free variables (A is symmetric): the rest stays put
+    held = x.copy()
+    held[z] = 0.0
+    linear = (A @ held)[z] - b[z]
     rows = np.unique(C[:, z].nonzero()[0])
     Cz = C[rows][:, z]
     onto_constraints = _null_space_projector(Cz)
@@ -256,11 +291,12 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, mar
         return value, [(np.nan_to_num(first), np.nan_to_num(second), det_grad)]
 
     def objective(y, term, w):
-        return 0.5 * y @ (A @ y) - b @ y + term(y, w)[0].sum()
+        yz = y[z]
+        return 0.5 * yz @ (Azz @ yz) + linear @ yz + term(y, w)[0].sum()
 
     def step(y, term, w):
         _, parts = term(y, w)
-        g = (A @ y - b)[z]
+        g = Azz @ y[z] + linear
         ids = face_vars
         ok = ids >= 0
         ia = np.where(ok, ids, 0)
@@ -290,11 +326,11 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, mar
                 t *= 0.5
         return y
 
-    best, fewest = x, int(not_injective(x)[faces].sum())
+    best, fewest = x, int(bad(x).sum())
     for wrapped_phase in (False, True):
         # first unfold; then, where faces wrap twice, turn them back towards their targets
         if wrapped_phase:
-            turning |= wrapping(x)[faces]
+            turning |= wrapping(x)
             if not turning.any():
                 break
         w = 1.0
@@ -303,11 +339,11 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, mar
                 break
             x = line_search(x, step(x, penalty, w), penalty, w)
             w = min(4.0 * w, 1e6)
-            left = int(not_injective(x)[faces].sum())
+            left = int(bad(x).sum())
             if left < fewest:
                 best, fewest = x, left
             if wrapped_phase:
-                turning |= wrapping(x)[faces]
+                turning |= wrapping(x)
     x = best
     if np.all(determinant_terms(x)[0] > 0):
         for _ in range(relax_iterations):
