@@ -178,8 +178,10 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         last = stage == len(stages) - 1
         # the translations must all become integers: a collision they force is kept
         guard_collisions = not (last and lattice is not None)
-        start = (len(fixed_cols), x.copy(), lattice.state() if lattice is not None else None)
-        greedy, restarted = rounding == "greedy", False
+        start = (len(fixed_cols), x.copy())
+        # batch size cap: 1 is greedy; halved when a batch meets a contradiction, doubled
+        # again after every batch that does not
+        cap, restarted = (1 if rounding == "greedy" else None), False
         skip = np.zeros(candidates.size, dtype=bool)
         while True:
             distance = distances(candidates, skip)
@@ -187,11 +189,14 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
             if open_.size == 0:
                 break
             order = open_[np.argsort(distance[open_], kind="stable")]
-            take = order[:1] if greedy else order[: max(1, open_.size // 4)]
+            size = max(1, open_.size // 4)
+            take = order[: size if cap is None else min(size, cap)]
             if try_fix(candidates[take].tolist()):
+                if cap is not None and rounding == "batch":
+                    cap *= 2
                 continue
             if take.size > 1:
-                greedy = True
+                cap = take.size // 2
                 continue
             c = int(candidates[take[0]])
             value, step = nearest(c)
@@ -200,7 +205,7 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
                 if try_fix([c], [other]):
                     continue
             if last and rounding == "batch" and not restarted and lattice is None:
-                restarted, greedy = True, True
+                restarted, cap = True, 1
                 del fixed_cols[start[0]:], fixed_vals[start[0]:]
                 x = start[1].copy()
                 skip[:] = False
