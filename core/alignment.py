@@ -23,13 +23,18 @@ def sharp_edges(mesh, angle):
     return (dihedral_angles(mesh) > angle) & (mesh.EF[:, 1] >= 0)
 
 
-def edge_constraints(mesh, edges):
+def edge_constraints(mesh, edges, smoothing=0):
     """One constraint direction per face that touches a chosen edge: the edge's direction.
 
     Parameters
     ----------
     mesh : TriMesh
     edges : (nE,) bool mask or (k,) int64 edge ids.
+    smoothing : int
+        Rounds of averaging every chosen edge's direction (as a line) with its neighbours
+        along a chain of chosen edges, before it is projected into the face's plane. A
+        feature line of a coarse triangulation zig-zags, and following every zig and zag
+        exactly costs singularities; 0 follows the edges exactly.
 
     Returns
     -------
@@ -45,6 +50,9 @@ def edge_constraints(mesh, edges):
         raise FieldError("No edges to align to: the chosen set of edges is empty.")
     vec = mesh.V[mesh.EV[ids, 1]] - mesh.V[mesh.EV[ids, 0]]
     length = np.linalg.norm(vec, axis=1)
+    unit = vec / length[:, None]
+    if smoothing:
+        unit = _smoothed_along_chains(mesh, ids, unit, int(smoothing))
     faces = mesh.EF[ids].ravel()
     owner = np.repeat(np.arange(ids.size), 2)
     keep = faces >= 0
@@ -53,7 +61,33 @@ def edge_constraints(mesh, edges):
     order = np.lexsort((-length[owner], faces))
     faces, owner = faces[order], owner[order]
     first = np.r_[True, faces[1:] != faces[:-1]]
-    return faces[first], vec[owner[first]] / length[owner[first], None]
+    faces, directions = faces[first], unit[owner[first]]
+    if smoothing:
+        n = mesh.face_normals[faces]
+        directions = directions - np.einsum("ij,ij->i", directions, n)[:, None] * n
+        directions /= np.linalg.norm(directions, axis=1)[:, None]
+    return faces, directions
+
+
+def _smoothed_along_chains(mesh, ids, unit, rounds):
+    """(k, 3) unit directions of the chosen edges ``ids`` averaged ``rounds`` times with
+    the chosen edges that continue them through a vertex of exactly two chosen edges
+    (directions and their opposites count the same)."""
+    ends = mesh.EV[ids].ravel()
+    count = np.bincount(ends, minlength=len(mesh.V))
+    owner = np.repeat(np.arange(ids.size), 2)
+    inner = count[ends] == 2
+    order = np.argsort(ends[inner], kind="stable")
+    pairs = owner[inner][order].reshape(-1, 2)  # the two chosen edges at every chain vertex
+    a, b = pairs[:, 0], pairs[:, 1]
+    for _ in range(rounds):
+        sign = np.sign(np.einsum("ij,ij->i", unit[a], unit[b]))[:, None]
+        total = unit.copy()
+        np.add.at(total, a, sign * unit[b])
+        np.add.at(total, b, sign * unit[a])
+        norm = np.linalg.norm(total, axis=1)
+        unit = np.where(norm[:, None] > 1e-12, total / np.maximum(norm, 1e-300)[:, None], unit)
+    return unit
 
 
 def stroke_constraints(mesh, strokes, max_distance=None, spacing=None):

@@ -16,6 +16,10 @@ from .symmetry import mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle
 
 
+_FEATURE_SMOOTHING = 2  # rounds of averaging along detected sharp features (rocker arm at
+# 3,000 faces: 45 singularities instead of 59; see edge_constraints)
+
+
 @dataclass(frozen=True, eq=False)
 class QuadRemesh:
     """Result of :func:`quad_remesh`.
@@ -79,7 +83,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     mesh : TriMesh
     target_faces : int
     sharp_angle : float or None
-        Edges whose dihedral angle exceeds it are followed exactly (None: none).
+        Edges whose dihedral angle exceeds it are followed, along the chains' smoothed
+        direction (None: none).
     align_boundary : bool
         Follow the boundary exactly.
     curvature_weight : float
@@ -114,14 +119,19 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     t = time.perf_counter()
     report(0.0, "designing the field")
     bundle = FaceTangentBundle(mesh)
-    chosen = np.zeros(mesh.n_edges, dtype=bool)
-    if sharp_angle is not None:
-        chosen |= sharp_edges(mesh, sharp_angle)
+    exact = np.zeros(mesh.n_edges, dtype=bool)  # followed edge by edge
     if align_boundary:
-        chosen |= mesh.is_boundary_edge
+        exact |= mesh.is_boundary_edge
     if feature_edges is not None:
-        chosen |= np.asarray(feature_edges, dtype=bool)
-    f_e, d_e = edge_constraints(mesh, chosen) if chosen.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
+        exact |= np.asarray(feature_edges, dtype=bool)
+    f_e, d_e = edge_constraints(mesh, exact) if exact.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
+    if sharp_angle is not None:
+        sharp = sharp_edges(mesh, sharp_angle) & ~exact
+        if sharp.any():
+            # detected features zig-zag on coarse meshes: follow their smoothed direction
+            f_s, d_s = edge_constraints(mesh, sharp, smoothing=_FEATURE_SMOOTHING)
+            keep = ~np.isin(f_s, f_e)
+            f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
     if guide_faces is not None and len(guide_faces):
         guide_faces = np.asarray(guide_faces, dtype=np.int64)
         keep = ~np.isin(f_e, guide_faces)

@@ -114,3 +114,31 @@ def test_alignment_to_sharp_and_boundary_edges():
         core.edge_constraints(vase, np.zeros(vase.n_edges, bool))
     flat = core.dihedral_angles(load_mesh("plane.obj"))
     assert flat.max() < 1e-6
+
+
+def test_smoothing_follows_a_zig_zag_feature_along_its_course():
+    # a strip of triangles whose middle line zig-zags around the x axis
+    n = 12
+    top = np.c_[np.arange(n + 1), np.ones(n + 1), np.zeros(n + 1)]
+    middle = np.c_[np.arange(n + 1) + 0.5, 0.2 * (-1.0) ** np.arange(n + 1), np.zeros(n + 1)]
+    bottom = np.c_[np.arange(n + 1), -np.ones(n + 1), np.zeros(n + 1)]
+    V = np.r_[top, middle, bottom]
+    F = []
+    for i in range(n):
+        t, m, b = i, n + 1 + i, 2 * (n + 1) + i
+        F += [[t, m, t + 1], [t + 1, m, m + 1], [m, b, b + 1], [m, b + 1, m + 1]]
+    mesh = core.TriMesh(V, np.array(F))
+    line = np.zeros(mesh.n_edges, dtype=bool)
+    for i in range(n):
+        a, b = n + 1 + i, n + 2 + i
+        line[np.flatnonzero((mesh.EV == [min(a, b), max(a, b)]).all(axis=1))] = True
+    faces, exact = core.edge_constraints(mesh, line)
+    faces2, smooth = core.edge_constraints(mesh, line, smoothing=2)
+    np.testing.assert_array_equal(faces, faces2)
+    off_x = lambda d: np.degrees(np.arccos(np.abs(d[:, 0])))
+    inner = np.abs(mesh.barycenters[faces, 0] - n / 2) < n / 2 - 3  # away from the chain's ends
+    assert off_x(exact)[inner].min() > 20  # every edge is 21.8 degrees off the course
+    assert off_x(smooth)[inner].max() < 0.5 * off_x(exact)[inner].min()
+    # unit vectors in the faces' planes
+    np.testing.assert_allclose(np.linalg.norm(smooth, axis=1), 1.0)
+    assert np.abs(np.einsum("ij,ij->i", smooth, mesh.face_normals[faces])).max() < 1e-12
