@@ -216,7 +216,8 @@ def test_a_fan_that_wraps_twice_is_a_branch_point():
         angle = 2 * np.pi * turns * np.arange(8) / 8
         ring = np.c_[np.cos(angle), np.sin(angle)]
         values = np.concatenate([np.zeros((9, 2))[:1], ring])[F]
-        det = np.cross(values[:, 1] - values[:, 0], values[:, 2] - values[:, 0])
+        u, v = values[:, 1] - values[:, 0], values[:, 2] - values[:, 0]
+        det = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
         assert np.all(det > 0)  # no face folds either way
         assert core.injectivity.branch_vertices(F, values, check)[0] == expected
 
