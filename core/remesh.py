@@ -18,6 +18,8 @@ from .tangent_bundle import FaceTangentBundle
 
 _FEATURE_SMOOTHING = 2  # rounds of averaging along detected sharp features (rocker arm at
 # 3,000 faces: 45 singularities instead of 59; see edge_constraints)
+_FEATURE_WEIGHT = 1.0  # soft alignment to detected sharp features, against the field's smoothness
+_FIRM = 1e3  # alignment weight that stands for "exactly" among soft ones
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,14 +85,15 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     mesh : TriMesh
     target_faces : int
     sharp_angle : float or None
-        Edges whose dihedral angle exceeds it are followed, along the chains' smoothed
+        Edges whose dihedral angle exceeds it are followed softly (the field may turn away
+        where following them would cost singularities), along the chains' smoothed
         direction (None: none).
     align_boundary : bool
         Follow the boundary exactly.
     curvature_weight : float
         Soft alignment to principal curvature directions (0: off).
     feature_edges : (nE,) bool, optional
-        More edges to follow (e.g. the user's marked edges).
+        More edges to follow exactly (e.g. the user's marked edges).
     guide_faces, guide_directions : (k,) int64 and (k, 3) float, optional
         More directions to follow exactly, e.g. from :func:`stroke_constraints`.
     symmetry : (point, normal), optional
@@ -125,6 +128,12 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if feature_edges is not None:
         exact |= np.asarray(feature_edges, dtype=bool)
     f_e, d_e = edge_constraints(mesh, exact) if exact.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
+    if guide_faces is not None and len(guide_faces):
+        guide_faces = np.asarray(guide_faces, dtype=np.int64)
+        keep = ~np.isin(f_e, guide_faces)
+        f_e = np.r_[f_e[keep], guide_faces]
+        d_e = np.r_[d_e[keep], np.asarray(guide_directions, dtype=np.float64).reshape(-1, 3)]
+    firm = len(f_e)  # the first firm constraints are followed exactly, the rest (sharp features) softly
     if sharp_angle is not None:
         sharp = sharp_edges(mesh, sharp_angle) & ~exact
         if sharp.any():
@@ -132,11 +141,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
             f_s, d_s = edge_constraints(mesh, sharp, smoothing=_FEATURE_SMOOTHING)
             keep = ~np.isin(f_s, f_e)
             f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
-    if guide_faces is not None and len(guide_faces):
-        guide_faces = np.asarray(guide_faces, dtype=np.int64)
-        keep = ~np.isin(f_e, guide_faces)
-        f_e = np.r_[f_e[keep], guide_faces]
-        d_e = np.r_[d_e[keep], np.asarray(guide_directions, dtype=np.float64).reshape(-1, 3)]
+    strength = np.r_[np.full(firm, _FIRM), np.full(len(f_e) - firm, _FEATURE_WEIGHT)]
     if symmetry is not None:
         if curvature_weight > 0:
             raise FieldError("Symmetric remeshing does not take curvature alignment.")
@@ -147,8 +152,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         faces = np.arange(bundle.n_spaces)
         directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
         directions[f_e] = bundle.to_intrinsic(f_e, d_e)
-        weights[f_e] = 1e3
+        weights[f_e] = strength
         field = power_field(bundle, 4, faces, directions, hard=False, weights=weights)
+    elif firm < len(f_e):
+        field = power_field(bundle, 4, f_e, bundle.to_intrinsic(f_e, d_e), hard=False, weights=strength)
     elif len(f_e):
         field = power_field(bundle, 4, f_e, d_e)
     else:

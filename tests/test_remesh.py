@@ -6,9 +6,11 @@ from conftest import load_mesh
 
 
 # Spherers at 600 faces needs the seam lattice: a free choice of its cones' values can
-# leave the last one half-integral.
+# leave the last one half-integral. The rocker arm (genus 1, sharp features) needs it too,
+# and soft, smoothed feature alignment: following every edge of its zig-zagging features
+# put three cones on one triangle.
 @pytest.mark.parametrize("name, target", [("bumpy.off", 600), ("bumpy.off", 800), ("spherers.obj", 600),
-                                          ("spherers.obj", 800), ("torus.obj", 600)])
+                                          ("spherers.obj", 800), ("torus.obj", 600), ("rocker-arm1250.off", 1500)])
 def test_pure_quad_remesh_of_closed_meshes(name, target):
     mesh = load_mesh(name)
     result = core.quad_remesh(mesh, target)
@@ -23,7 +25,7 @@ def test_pure_quad_remesh_of_closed_meshes(name, target):
     # vertices lie on the input surface: each on the plane of an input triangle
     from scipy.spatial import cKDTree
 
-    _, near = cKDTree(mesh.barycenters).query(result.V, k=8)
+    _, near = cKDTree(mesh.barycenters).query(result.V, k=min(64, mesh.n_faces))
     n = mesh.face_normals[near]
     offset = np.einsum("ikj,ikj->ik", result.V[:, None, :] - mesh.V[mesh.F[near, 0]], n)
     assert np.abs(offset).min(axis=1).max() < 1e-9 * mesh.bounding_box_diagonal
