@@ -1,6 +1,6 @@
 """Field-aligned quad remeshing: field design, seamless integration, isoline meshing."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import time
 
 import numpy as np
@@ -38,6 +38,42 @@ class QuadRemesh:
     message: str
     singularities: int
     times: dict
+
+
+def merge_triangle_pairs(faces):
+    """Faces with every pair of triangles that share an edge merged into one quad.
+
+    A +1/2 cone of a cross field is a grid point where only two isolines meet; the mesher
+    keeps no vertex there, and the two quads around it come out as two triangles sharing
+    the edge across the cone. faces : list of (k,) int64 polygons, consistently oriented.
+    """
+    triangles = [i for i, f in enumerate(faces) if len(f) == 3]
+    if len(triangles) < 2:
+        return faces
+    owner = {}  # directed edge (a, b) of a triangle -> the triangle
+    for i in triangles:
+        f = faces[i]
+        for k in range(3):
+            owner[(int(f[k]), int(f[(k + 1) % 3]))] = i
+    merged, out = set(), []
+    for i, f in enumerate(faces):
+        if i in merged:
+            continue
+        if len(f) == 3:
+            for k in range(3):
+                p, q, r = int(f[k]), int(f[(k + 1) % 3]), int(f[(k + 2) % 3])
+                j = owner.get((p, r))  # the triangle across the edge r -> p
+                if j is not None and j != i and j not in merged:
+                    s = next(int(v) for v in faces[j] if v != p and v != r)
+                    if s not in (p, q, r):
+                        out.append(np.array([p, q, r, s], dtype=np.int64))
+                        merged.update((i, j))
+                        break
+            else:
+                out.append(f)
+            continue
+        out.append(f)
+    return out
 
 
 def _on_boundary(mesh, polygons):
@@ -184,10 +220,12 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     t = time.perf_counter()
     report(0.7, "meshing the isolines")
     polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
+    polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0
-    if pure and quads == 1.0 and polygons.n_open_regions == 0:
+    pure_quad = bool(pure and quads == 1.0 and polygons.n_open_regions == 0)
+    if pure_quad:
         message = f"{len(degrees)} quads."
     else:
         on_boundary = _on_boundary(mesh, polygons)
@@ -199,5 +237,4 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
                    + ".")
     if integration.flipped:
         message += f" The parameterization folds over {integration.flipped} triangles."
-    return QuadRemesh(polygons.V, polygons.faces, bool(pure and quads == 1.0), message,
-                      int(len(field.sing_indices)), times)
+    return QuadRemesh(polygons.V, polygons.faces, pure_quad, message, int(len(field.sing_indices)), times)

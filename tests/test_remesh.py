@@ -31,6 +31,17 @@ def test_pure_quad_remesh_of_closed_meshes(name, target):
     assert np.abs(offset).min(axis=1).max() < 1e-9 * mesh.bounding_box_diagonal
 
 
+def test_two_triangles_around_a_half_cone_become_one_quad():
+    # quad (0, 1, 2, 3) split along 0-2, next to a quad and a lone triangle
+    faces = [np.array([0, 1, 2]), np.array([2, 3, 0]), np.array([1, 4, 5, 2]), np.array([4, 6, 5])]
+    merged = core.remesh.merge_triangle_pairs(faces)
+    assert len(merged) == 3
+    assert [len(f) for f in merged] == [4, 4, 3]
+    # the merged quad keeps the triangles' orientation: every directed edge but the shared one
+    edges = {(int(f[k]), int(f[(k + 1) % len(f)])) for f in merged[:1] for k in range(4)}
+    assert edges == {(0, 1), (1, 2), (2, 3), (3, 0)}
+
+
 def test_remesh_falls_back_and_says_so():
     result = core.quad_remesh(load_mesh("rocker-arm1250.off"), 600)
     assert not result.pure_quad
