@@ -83,7 +83,7 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     centroid = np.array([V[f].mean(axis=0) for f in faces]).reshape(-1, 3)
     normals = np.array([np.sum(np.cross(V[f] - V[f].mean(0), np.roll(V[f], -1, 0) - V[f].mean(0)), axis=0)
                         for f in faces]).reshape(-1, 3)
-    nearest = cKDTree(reference.barycenters).query(centroid)[1]
+    nearest = _closest_faces(reference, centroid)
     flipped = int(np.sum(np.einsum("ij,ij->i", normals, reference.face_normals[nearest]) < 0))
     return MeshQuality(
         n_faces=len(faces), quad_fraction=float(np.mean(degrees == 4)) if len(faces) else 0.0,
@@ -94,3 +94,31 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         flipped_faces=flipped, manifold=manifold, euler_characteristic=int(chi), genus=int(genus),
         boundary_loops=int(loops),
     )
+
+
+def _closest_faces(mesh, points, candidates=16):
+    """(k,) int64 the face of a TriMesh nearest to every point (k, 3), among the faces
+    with the ``candidates`` nearest barycenters (a nearest barycenter alone can lie across
+    a thin part of a coarse mesh)."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    k = min(candidates, mesh.n_faces)
+    _, near = cKDTree(mesh.barycenters).query(points, k=k)
+    near = near.reshape(len(points), k)
+    corners = mesh.V[mesh.F[near]]  # (k, c, 3, 3)
+    p = points[:, None, :]
+    a, b, c = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
+    n = np.cross(b - a, c - a)
+    n2 = np.maximum(np.einsum("ijk,ijk->ij", n, n), 1e-300)
+    height = np.einsum("ijk,ijk->ij", p - a, n)
+    foot = p - (height / n2)[:, :, None] * n
+    inside = np.ones(near.shape, dtype=bool)
+    for u, v in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("ijk,ijk->ij", np.cross(v - u, foot - u), n) >= 0
+    distance = np.where(inside, np.abs(height) / np.sqrt(n2), np.inf)
+    for u, v in ((a, b), (b, c), (c, a)):
+        e = v - u
+        t = np.clip(np.einsum("ijk,ijk->ij", p - u, e) / np.maximum(np.einsum("ijk,ijk->ij", e, e), 1e-300), 0, 1)
+        distance = np.minimum(distance, np.linalg.norm(p - (u + t[:, :, None] * e), axis=2))
+    return near[np.arange(len(points)), np.argmin(distance, axis=1)]
+

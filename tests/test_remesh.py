@@ -73,6 +73,25 @@ def _quad_centres_and_areas(result):
     return centre, area, quads
 
 
+def test_orientation_is_judged_against_the_closest_input_face():
+    # a thin closed box: near the rim of its top, the nearest face barycenter is a side's
+    x, y, h = np.meshgrid([-1.0, 1.0], [-1.0, 1.0], [0.0, 0.02], indexing="ij")
+    V = np.c_[x.ravel(), y.ravel(), h.ravel()]  # vertex 4 i + 2 j + k
+    quads = [q[::-1] for q in [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]]]
+    box = core.TriMesh(V, np.array([[q[0], q[1], q[2]] for q in quads] + [[q[0], q[2], q[3]] for q in quads]))
+    assert box.euler_characteristic == 2
+    assert np.all(np.einsum("ij,ij->i", box.face_normals, box.barycenters - [0, 0, 0.01]) > 0)  # outwards
+    top = np.flatnonzero(box.face_normals[:, 2] > 0.99)
+    point = np.array([[0.95, -0.95, 0.02]])
+    from scipy.spatial import cKDTree
+    assert cKDTree(box.barycenters).query(point)[1][0] not in top
+    assert core.quality._closest_faces(box, point)[0] in top
+    # a small quad lying on the top, counter-clockwise seen from above, is not flipped
+    little = np.array([[0.9, -0.99, 0.02], [0.99, -0.99, 0.02], [0.99, -0.9, 0.02], [0.9, -0.9, 0.02]])
+    assert core.mesh_quality(little, [np.arange(4)], box, samples=1000).flipped_faces == 0
+    assert core.mesh_quality(little, [np.arange(4)[::-1]], box, samples=1000).flipped_faces == 1
+
+
 def test_adaptive_density_puts_smaller_quads_where_the_surface_bends():
     from scipy.spatial import cKDTree
 
