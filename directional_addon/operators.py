@@ -659,7 +659,9 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
 
     target_faces: IntProperty(name="Target Faces", description="About how many quads to make",
                               default=2000, min=8, max=1_000_000)
-    sharp_angle: FloatProperty(name="Sharp Angle", description="Follow edges sharper than this exactly",
+    sharp_angle: FloatProperty(name="Sharp Angle",
+                               description="Follow edges sharper than this, along their smoothed course, where that "
+                                           "costs no extra singularities (edges marked sharp are followed exactly)",
                                subtype='ANGLE', default=math.radians(40), min=0.0, max=math.pi)
     use_sharp: BoolProperty(name="Follow Sharp Features", description="Follow sharp edges (by angle and marked)",
                             default=True)
