@@ -68,6 +68,29 @@ def branch_vertices(F, values, check):
     return check & (total > 3 * np.pi)
 
 
+def not_injective(gx, gy, values, winding=None, reference=None):
+    """(nF,) bool faces where the map is not locally injective: they fold or collapse
+    (det at most 1e-8 ``reference``, by default the median |det|), or they touch a vertex
+    where the faces wrap twice.
+
+    gx, gy : (nF, 3) gradient coefficients; values : (nF, 3, 2) the map at the corners;
+    winding : ((nF, 3) int64, (nV,) bool), optional, the vertex of every corner and the
+    vertices to check (:func:`branch_vertices`).
+    """
+    det = jacobian_determinants(gx, gy, values)
+    bad = folded(det) if reference is None else det <= 1e-8 * reference
+    return bad | _around_branch_points(values, winding)
+
+
+def _around_branch_points(values, winding):
+    """(nF,) bool faces that touch a vertex where the faces wrap twice (none without
+    ``winding``)."""
+    if winding is None:
+        return np.zeros(len(values), dtype=bool)
+    corner_vertex, check = winding
+    return branch_vertices(corner_vertex, values, check)[corner_vertex].any(axis=1)
+
+
 def jacobian_determinants(gx, gy, values):
     """(nF,) det of the map's Jacobian per face.
 
@@ -115,50 +138,32 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
     A = sp.csr_matrix(A)
     C = sp.csr_matrix(C)
 
-    def around_branch_points(y):
-        """(nF,) bool faces that touch a vertex where the faces wrap twice."""
-        if winding is None:
-            return np.zeros(nF, dtype=bool)
-        corner_vertex, check = winding
-        return branch_vertices(corner_vertex, y[var], check)[corner_vertex].any(axis=1)
-
-    def not_injective(y):
-        """(nF,) bool faces that fold, or that touch a vertex where the faces wrap twice."""
-        return folded(jacobian_determinants(gx, gy, y[var])) | around_branch_points(y)
-
     reference = np.median(np.abs(jacobian_determinants(gx, gy, x[var])))
 
     def local_checks(faces):
-        """The tests of :func:`not_injective` for the given faces only, on the faces that
-        share a vertex with them: (y -> (k,) bool not injective, y -> (k,) bool within a
-        ring of a branch point)."""
+        """:func:`not_injective` for the given faces only, on the faces that share a vertex
+        with them: (y -> (k,) bool not injective, y -> (k,) bool within a ring of a branch
+        point)."""
         chosen = np.zeros(nF, dtype=bool)
         chosen[faces] = True
         near = np.flatnonzero(_grow(F, chosen, 1, n_vertices))
         at = np.searchsorted(near, faces)
         F_near = F[near]
-
-        def branch_faces(values):
-            if winding is None:
-                return np.zeros(len(near), dtype=bool)
-            corner_vertex = winding[0][near]
-            return branch_vertices(corner_vertex, values, winding[1])[corner_vertex].any(axis=1)
+        local_winding = None if winding is None else (winding[0][near], winding[1])
 
         def bad(y):
-            values = y[var[near]]
-            det = jacobian_determinants(gx[near], gy[near], values)
-            return ((det <= 1e-8 * reference) | branch_faces(values))[at]
+            return not_injective(gx[near], gy[near], y[var[near]], local_winding, reference)[at]
 
         def wrapping(y):
             touched = np.zeros(n_vertices, dtype=bool)
-            touched[F_near[branch_faces(y[var[near]])].ravel()] = True
+            touched[F_near[_around_branch_points(y[var[near]], local_winding)].ravel()] = True
             return touched[F_near].any(axis=1)[at]
 
         return bad, wrapping
 
     def run(x, ignored):
         """Untangle every folded face but the ignored ones; returns x and the faces left."""
-        flipped = not_injective(x)
+        flipped = not_injective(gx, gy, x[var], winding)
         start = int(flipped.sum())
         size, previous = rings, None
         while (flipped & ~ignored).any():
@@ -176,7 +181,7 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
             faces = np.flatnonzero(region & ~ignored)
             trial = _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, margin, max_iterations,
                                   *local_checks(faces))
-            left = not_injective(trial)
+            left = not_injective(gx, gy, trial[var], winding)
             if (left & ~ignored).sum() < (flipped & ~ignored).sum():
                 x, flipped = trial, left
             report(1.0 - flipped.sum() / max(start, 1), f"{int(flipped.sum())} folded faces left")

@@ -55,25 +55,21 @@ def merge_triangle_pairs(faces):
         f = faces[i]
         for k in range(3):
             owner[(int(f[k]), int(f[(k + 1) % 3]))] = i
-    merged, out = set(), []
-    for i, f in enumerate(faces):
+    merged, quads = set(), {}  # first triangle of a pair -> the quad in its place
+    for i in triangles:
         if i in merged:
             continue
-        if len(f) == 3:
-            for k in range(3):
-                p, q, r = int(f[k]), int(f[(k + 1) % 3]), int(f[(k + 2) % 3])
-                j = owner.get((p, r))  # the triangle across the edge r -> p
-                if j is not None and j != i and j not in merged:
-                    s = next(int(v) for v in faces[j] if v != p and v != r)
-                    if s not in (p, q, r):
-                        out.append(np.array([p, q, r, s], dtype=np.int64))
-                        merged.update((i, j))
-                        break
-            else:
-                out.append(f)
-            continue
-        out.append(f)
-    return out
+        f = faces[i]
+        for k in range(3):
+            p, q, r = int(f[k]), int(f[(k + 1) % 3]), int(f[(k + 2) % 3])
+            j = owner.get((p, r))  # the triangle across the edge r -> p
+            if j is not None and j != i and j not in merged:
+                s = next(int(v) for v in faces[j] if v != p and v != r)
+                if s not in (p, q, r):
+                    quads[i] = np.array([p, q, r, s], dtype=np.int64)
+                    merged.update((i, j))
+                    break
+    return [quads.get(i, f) for i, f in enumerate(faces) if i in quads or i not in merged]
 
 
 def _on_boundary(mesh, polygons):
@@ -122,8 +118,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     target_faces : int
     sharp_angle : float or None
         Edges whose dihedral angle exceeds it are followed softly (the field may turn away
-        where following them would cost singularities), along the chains' smoothed
-        direction (None: none).
+        where following them would cost singularities; exactly with a ``symmetry`` plane),
+        along the chains' smoothed direction (None: none).
     align_boundary : bool
         Follow the boundary exactly.
     curvature_weight : float

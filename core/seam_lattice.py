@@ -22,6 +22,8 @@ import heapq
 import numpy as np
 import scipy.sparse as sp
 
+from .errors import FieldError
+
 _LIMIT = 2 ** 40  # coefficients beyond this would overflow int64 products
 
 
@@ -70,21 +72,28 @@ class SeamLattice:
             if int(self.offset[k]) != int(value):
                 raise ValueError("value not admissible")
             return
-        # unimodular column operations until one column carries the gcd of the row
-        while cols.size > 1:
-            pivot = cols[np.argmin(np.abs(B[k, cols]))]
-            others = cols[cols != pivot]
-            q = B[k, others] // B[k, pivot]
-            B[:, others] -= B[:, [pivot]] * q[None, :]
-            cols = np.r_[pivot, others[B[k, others] != 0]]
-        c = int(cols[0])
+        c = _gcd_column(B, k, cols)
         y, rest = divmod(int(value) - int(self.offset[k]), int(B[k, c]))
         if rest:
             raise ValueError("value not admissible")
         self.offset = self.offset + y * B[:, c]
         self.basis = np.delete(B, c, axis=1)
         if np.abs(self.basis).max(initial=0) > _LIMIT or np.abs(self.offset).max(initial=0) > _LIMIT:
-            raise OverflowError("seam lattice coefficients grew too large")
+            raise FieldError("Rounding to integers failed: the seam lattice's coefficients grew too large.")
+
+
+def _gcd_column(M, row, cols, *also):
+    """Unimodular column operations on M (and the same on every matrix of ``also``) until
+    only one of the columns ``cols`` is nonzero in ``row``; that column's index, which then
+    holds the gcd of the row's entries (up to sign)."""
+    while cols.size > 1:
+        pivot = cols[np.argmin(np.abs(M[row, cols]))]
+        others = cols[cols != pivot]
+        q = M[row, others] // M[row, pivot]
+        for X in (M, *also):
+            X[:, others] -= X[:, [pivot]] * q[None, :]
+        cols = np.r_[pivot, others[M[row, others] != 0]]
+    return int(cols[0])
 
 
 def _unimodular_integer(Q):
@@ -187,7 +196,7 @@ def _eliminate(rows, n_cols):
                 w = other.get(k, 0) + a * v
                 if w:
                     if abs(w) > _LIMIT:
-                        raise OverflowError("seam lattice coefficients grew too large")
+                        raise _NotIntegral  # coefficients too large for int64
                     other[k] = w
                     col_rows[k].add(j)
                 else:
@@ -208,17 +217,10 @@ def _integer_kernel(H):
     alive = np.ones(m, dtype=bool)
     for i in range(H.shape[0]):
         cols = np.flatnonzero(alive & (H[i] != 0))
-        while cols.size > 1:
-            pivot = cols[np.argmin(np.abs(H[i, cols]))]
-            others = cols[cols != pivot]
-            q = H[i, others] // H[i, pivot]
-            H[:, others] -= H[:, [pivot]] * q[None, :]
-            W[:, others] -= W[:, [pivot]] * q[None, :]
-            cols = np.r_[pivot, others[H[i, others] != 0]]
         if cols.size:
-            alive[cols[0]] = False  # g * y_c = 0 forces y_c = 0
+            alive[_gcd_column(H, i, cols, W)] = False  # g * y_c = 0 forces y_c = 0
     if np.abs(W).max(initial=0) > _LIMIT:
-        raise OverflowError("seam lattice coefficients grew too large")
+        raise _NotIntegral  # coefficients too large for int64
     return W[:, alive]
 
 
@@ -240,8 +242,9 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
     Returns
     -------
     SeamLattice over the translation variables and the variables of every cut copy of
-    the integer vertices, or None when the conditions are not integral (a reduction
-    whose shifts are not integer unimodular matrices), where rounding goes on without it.
+    the integer vertices, or None when it cannot be built (a reduction whose shifts are
+    not integer unimodular matrices, or coefficients too large), where rounding goes on
+    without it.
     """
     Q = _unimodular_integer(np.asarray(Q_edge))
     if Q is None:
@@ -295,7 +298,10 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
     except _NotIntegral:
         return None
 
-    expressions, hard = _eliminate(rows, n_cols)
+    try:
+        expressions, hard = _eliminate(rows, n_cols)
+    except _NotIntegral:
+        return None
     free = np.setdiff1d(np.arange(n_cols), np.fromiter(expressions, dtype=np.int64, count=len(expressions)))
     free_pos = {int(c): i for i, c in enumerate(free)}
     # every column as an integer combination of the free columns (last eliminated first)
@@ -313,7 +319,10 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
         for i, row in enumerate(hard):
             for c, v in row.items():
                 Hd[i, free_pos[c]] = v
-        Y = _integer_kernel(Hd)
+        try:
+            Y = _integer_kernel(Hd)
+        except _NotIntegral:
+            return None
     else:
         Y = np.eye(len(free), dtype=np.int64)
 
@@ -339,7 +348,8 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
 
 
 class _NotIntegral(Exception):
-    pass
+    """The lattice cannot be built: a non-integral relation, a vertex whose copies form
+    two loops, or coefficients too large for int64."""
 
 
 def _sparse_rows(dict_rows, n_cols):

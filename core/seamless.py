@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 
 from .combing import combing, cut_mesh_with_singularities
 from .errors import FieldError, UnsupportedError
-from .injectivity import branch_vertices, face_gradients, folded, jacobian_determinants, untangle
+from .injectivity import face_gradients, not_injective, untangle
 from .linear_solvers import ConstrainedSolver
 from .seam_lattice import seam_lattice
 from .matching import principal_matching
@@ -404,7 +404,6 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
     if n >= 2:
         gx, gy = face_gradients(G, cut.F)
-    if n >= 2:
         winding = (mesh.F, _must_wrap_once(mesh, cut, matched.sing_local_cycles, Q_edge))
     if injective:
         t = interleaved @ U_pinv.T  # target gradients of the independent functions
@@ -419,12 +418,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     singular_values = x[singular_vars]
     off_grid = singular_vars[np.abs(singular_values - np.rint(singular_values)) > 1e-9]
     unrounded = len(np.unique(cut.to_original[off_grid // n]))
-    flipped = 0
-    if n >= 2:
-        values = f[cut.F][:, :, :2]
-        bad = folded(jacobian_determinants(gx, gy, values))
-        bad |= branch_vertices(winding[0], values, winding[1])[winding[0]].any(axis=1)
-        flipped = int(bad.sum())
+    flipped = int(not_injective(gx, gy, f[cut.F][:, :, :2], winding).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped)
 

@@ -580,7 +580,8 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             except core.FieldError:
                 if not round_singularities:
                     raise
-                # the singular values' parities can contradict the integer jumps: keep the jumps
+                # rounding the singular values can still fail (a reduction without a seam
+                # lattice, or coefficients too large for one): keep the integer jumps only
                 result = core.seamless_integration(field, round_singularities=False, **options)
                 singular = np.isin(result.cut.to_original, core.principal_matching(field).sing_local_cycles)
                 values = result.functions[singular]
