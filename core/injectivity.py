@@ -313,7 +313,10 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, mar
             H = H + sp.csr_matrix((H_vals.ravel(), (np.repeat(ia, 6, axis=1).ravel(), np.tile(ia, (1, 6)).ravel())),
                                   shape=(z.size, z.size))
         H = H.tocsr()
-        solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
+        try:
+            solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
+        except RuntimeError:  # an exactly singular factorization: no step (see line_search)
+            return np.full(len(y), np.nan)
         full = np.zeros(len(y))
         full[z] = onto_constraints(solver.solve())
         return full
