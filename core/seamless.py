@@ -93,7 +93,7 @@ def _cyclic_shift(N, m):
     return P
 
 
-def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None):
+def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None):
     """Fix variables to integers, stage by stage, re-solving after every choice.
 
     stages : list of (k,) int64 candidate variable ids. Candidates nearest an admissible
@@ -111,7 +111,12 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         Pairs of variable blocks (the functions at two nearby singular vertices) that
         must not take identical values: a choice making them equal counts as a
         contradiction (two singularities on one grid point collapse the quads between),
-        except in the last stage with a lattice, where the translations left no choice.
+        except in the last stage with a lattice when neither neighbouring integer of a
+        translation avoids it (the translations must all become integers).
+    pinned : (t, 3, 2) int64, optional
+        Variables (f0, f1) at the corners of the faces whose corners are all singular
+        vertices: once they are all on the grid the face's image is fixed, so a choice
+        that leaves it collapsed or turned over counts as a contradiction too.
     relax : callable(variable) -> (SeamLattice, (k,) int64), optional
         With a lattice: the lattice without the integrality of the vertex of a variable
         that cannot be fixed in an earlier stage, and every variable of that vertex.
@@ -122,9 +127,13 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
     solves = 0
 
     def collisions(y):
-        if apart is None:
-            return np.zeros(0, dtype=bool)
-        return np.all(np.abs(y[apart[0]] - y[apart[1]]) < 1e-9, axis=1)
+        same = np.zeros(0, dtype=bool) if apart is None else np.all(np.abs(y[apart[0]] - y[apart[1]]) < 1e-9, axis=1)
+        if pinned is None or len(pinned) == 0:
+            return same
+        u, v = y[pinned[..., 0]], y[pinned[..., 1]]
+        area = (u[:, 1] - u[:, 0]) * (v[:, 2] - v[:, 0]) - (u[:, 2] - u[:, 0]) * (v[:, 1] - v[:, 0])
+        on_grid = np.all(np.abs(y[pinned] - np.rint(y[pinned])) < 1e-9, axis=(1, 2))
+        return np.r_[same, on_grid & (area < 1e-9)]
 
     def nearest(c):
         """(value, step) nearest admissible value of variable c; step 0: determined."""
@@ -133,8 +142,9 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         near, steps = lattice.nearest([c], x[[c]])
         return float(near[0]), int(steps[0])
 
-    def try_fix(cols, vals=None):
-        """Fix cols (at vals, or each at its nearest admissible value) and re-solve."""
+    def try_fix(cols, vals=None, guard=True):
+        """Fix cols (at vals, or each at its nearest admissible value) and re-solve; with
+        ``guard``, a choice that makes singular vertices collide is a contradiction."""
         nonlocal x, solves
         saved = lattice.state() if lattice is not None else None
         new_cols, new_vals = [], []
@@ -154,7 +164,7 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         solves += 1
         # contradicting choices show up as violated seam conditions as much as fixed values
         if system.violation(trial, fixed_cols, fixed_vals) < 1e-8 and not (
-                guard_collisions and np.any(collisions(trial) & ~collisions(x))):
+                guard and np.any(collisions(trial) & ~collisions(x))):
             x = trial
             return True
         del fixed_cols[-len(new_cols):], fixed_vals[-len(new_cols):]
@@ -176,8 +186,6 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
     unroundable = []
     for stage, candidates in enumerate(stages):
         last = stage == len(stages) - 1
-        # the translations must all become integers: a collision they force is kept
-        guard_collisions = not (last and lattice is not None)
         start = (len(fixed_cols), x.copy())
         # batch size cap: 1 is greedy; halved when a batch meets a contradiction, doubled
         # again after every batch that does not
@@ -204,6 +212,8 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
                 other = value + (step if x[c] > value else -step)
                 if try_fix([c], [other]):
                     continue
+                if last and lattice is not None and try_fix([c], guard=False):
+                    continue  # the translations must all become integers: keep the collision
             if last and rounding == "batch" and not restarted and lattice is None:
                 restarted, cap = True, 1
                 del fixed_cols[start[0]:], fixed_vals[start[0]:]
@@ -380,9 +390,12 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
             stages.append(singular_vars)
         stages.append(n_f_vars + np.arange(k_cut * n))
-        apart = None
+        apart = pinned = None
         if round_singularities:
             apart = _nearby_singular_pairs(cut, matched.sing_local_cycles, 1.5 / scale, n)
+            if n >= 2:
+                corners = cut.F[np.isin(cut.to_original[cut.F], matched.sing_local_cycles).all(axis=1)]
+                pinned = corners[:, :, None] * n + np.arange(2)
         vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
         on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
 
@@ -398,7 +411,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             return lattice_for(on_grid), (copies[:, None] * n + np.arange(n)).ravel()
 
         x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice_for(on_grid),
-                                                          relax)
+                                                          relax, pinned)
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
@@ -438,14 +451,18 @@ def _must_wrap_once(mesh, cut, singular_vertices, Q_edge):
 
 
 def _nearby_singular_pairs(cut, singular_vertices, distance, n):
-    """Variable blocks ((k, n), (k, n)) of cut copies of distinct singular vertices closer
-    than ``distance`` on the surface (straight-line distance of the original vertices)."""
-    copies = np.flatnonzero(np.isin(cut.to_original, singular_vertices))
+    """Variable blocks ((k, n), (k, n)) of cut copies of distinct singular vertices that
+    share a face, or lie closer than ``distance`` on the surface (straight-line distance
+    of the original vertices)."""
+    is_copy = np.isin(cut.to_original, singular_vertices)
+    copies = np.flatnonzero(is_copy)
     if copies.size < 2:
         return None
-    pairs = cKDTree(cut.V[copies]).query_pairs(distance, output_type="ndarray")
-    pairs = pairs[cut.to_original[copies[pairs[:, 0]]] != cut.to_original[copies[pairs[:, 1]]]]
+    pairs = copies[cKDTree(cut.V[copies]).query_pairs(distance, output_type="ndarray")].reshape(-1, 2)
+    sides = np.concatenate([cut.F[:, [0, 1]], cut.F[:, [1, 2]], cut.F[:, [2, 0]]])
+    pairs = np.unique(np.sort(np.r_[pairs, sides[is_copy[sides].all(axis=1)]], axis=1), axis=0)
+    pairs = pairs[cut.to_original[pairs[:, 0]] != cut.to_original[pairs[:, 1]]]
     if len(pairs) == 0:
         return None
-    a, b = copies[pairs[:, 0]], copies[pairs[:, 1]]
+    a, b = pairs[:, 0], pairs[:, 1]
     return a[:, None] * n + np.arange(n), b[:, None] * n + np.arange(n)
