@@ -79,12 +79,13 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         own_points = V
     d_to_ref = ref_tree.query(np.vstack([own_points, V]))[0].max()
     d_from_ref = cKDTree(np.vstack([own_points, V])).query(ref_points)[0].max()
-    # flipped: polygon normal against the reference normal nearest to its centroid
-    centroid = np.array([V[f].mean(axis=0) for f in faces]).reshape(-1, 3)
+    # flipped: polygon normal against the reference normals where its corners lie (the
+    # centroid of a polygon bent over a thin ridge can lie nearer the far side)
     normals = np.array([np.sum(np.cross(V[f] - V[f].mean(0), np.roll(V[f], -1, 0) - V[f].mean(0)), axis=0)
                         for f in faces]).reshape(-1, 3)
-    nearest = _closest_faces(reference, centroid)
-    flipped = int(np.sum(np.einsum("ij,ij->i", normals, reference.face_normals[nearest]) < 0))
+    vertex_normal = reference.face_normals[_closest_faces(reference, V)]
+    corner_normals = np.array([vertex_normal[f].sum(axis=0) for f in faces]).reshape(-1, 3)
+    flipped = int(np.sum(np.einsum("ij,ij->i", normals, corner_normals) < 0))
     return MeshQuality(
         n_faces=len(faces), quad_fraction=float(np.mean(degrees == 4)) if len(faces) else 0.0,
         irregular_vertices=irregular, mean_angle_deviation=mean_dev, max_angle_deviation=max_dev,
