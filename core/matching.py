@@ -61,6 +61,14 @@ def with_matching(field, matching):
     return _with_matching(field, matching % field.N, _effort_for(*_angles(field), matching % field.N))
 
 
+def matching_for_rotations(field, rotations):
+    """(nA,) int64 matching that takes vector 0 to the vector whose rotation from its
+    parallel transport is nearest ``rotations`` (nA,) radians (which may exceed pi / N)."""
+    theta_f, theta_g, gamma = _angles(field)
+    rotations = np.asarray(rotations, dtype=np.float64)
+    return np.argmin(np.abs(_wrap(theta_g - theta_f[:, :1] - gamma[:, None] - rotations[:, None])), axis=1)
+
+
 def principal_matching(field):
     """Matching of least effort, and the singularities it implies.
 

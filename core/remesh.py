@@ -6,6 +6,7 @@ import time
 import numpy as np
 
 from .alignment import edge_constraints, sharp_edges
+from .cone_splitting import split_cones
 from .curvature import principal_curvature
 from .errors import DirectionalError, FieldError
 from .isoline_mesh import mesh_isolines
@@ -192,7 +193,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         field = power_field(bundle, 4, f_e, d_e)
     else:
         field = power_field(bundle, 4)
-    field = principal_matching(field.to_raw())
+    # +2/4 cones make doublets, +3/4 ones a quad folded onto itself
+    field = split_cones(principal_matching(field.to_raw()))
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -31,6 +31,24 @@ def test_pure_quad_remesh_of_closed_meshes(name, target):
     assert np.abs(offset).min(axis=1).max() < 1e-9 * mesh.bounding_box_diagonal
 
 
+def test_pure_quad_remesh_of_the_decimated_knight():
+    # its smoothest field has +2/4 and +3/4 cones on spiky vertices (split into their
+    # neighbours), cones on all three corners of some triangles (rounded so that the
+    # triangle keeps a positive area), and cones on adjacent vertices 2.8 grid spacings
+    # apart (kept off one grid point)
+    mesh = load_mesh("decimated-knight.off")
+    result = core.quad_remesh(mesh, 3000)
+    assert result.pure_quad, result.message
+    quality = core.mesh_quality(result.V, result.faces, mesh, samples=40_000)
+    assert quality.quad_fraction == 1.0
+    assert quality.manifold and quality.boundary_loops == 0
+    assert quality.euler_characteristic == mesh.euler_characteristic
+    assert quality.hausdorff_symmetric < 0.02
+    # one quad, bent over a spike, has its corners' input normals against it
+    assert quality.flipped_faces <= 1
+    assert quality.irregular_vertices < 136  # QuadriFlow's, same target
+
+
 def test_two_triangles_around_a_half_cone_become_one_quad():
     # quad (0, 1, 2, 3) split along 0-2, next to a quad and a lone triangle
     faces = [np.array([0, 1, 2]), np.array([2, 3, 0]), np.array([1, 4, 5, 2]), np.array([4, 6, 5])]
@@ -73,7 +91,7 @@ def _quad_centres_and_areas(result):
     return centre, area, quads
 
 
-def test_orientation_is_judged_against_the_closest_input_face():
+def test_orientation_is_judged_against_the_input_faces_at_the_corners():
     # a thin closed box: near the rim of its top, the nearest face barycenter is a side's
     x, y, h = np.meshgrid([-1.0, 1.0], [-1.0, 1.0], [0.0, 0.02], indexing="ij")
     V = np.c_[x.ravel(), y.ravel(), h.ravel()]  # vertex 4 i + 2 j + k

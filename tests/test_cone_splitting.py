@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+
+import core
+from core.cone_splitting import split_cones
+from core.tangent_bundle import FaceTangentBundle
+from conftest import load_mesh
+
+
+def _smooth_field(name):
+    bundle = FaceTangentBundle(load_mesh(name))
+    return core.principal_matching(core.power_field(bundle, 4).to_raw())
+
+
+def test_cones_above_a_quarter_are_split_into_their_neighbours():
+    # the decimated knight concentrates its curvature on a few vertices: its smoothest
+    # 4-field has +2/4 cones and a +3/4 one, which no quad mesh can hold
+    field = _smooth_field("decimated-knight.off")
+    bundle, mesh = field.bundle, field.bundle.mesh
+    before = field.cycle_indices[: bundle.n_local_cycles]
+    assert before.max() >= 3
+    split = split_cones(field)
+    after = split.cycle_indices[: bundle.n_local_cycles]
+    assert after.max() <= 1
+    # Poincare-Hopf, and the generator and boundary indices, are kept
+    assert after.sum() == 4 * mesh.euler_characteristic
+    np.testing.assert_array_equal(split.cycle_indices[bundle.n_local_cycles:],
+                                  field.cycle_indices[bundle.n_local_cycles:])
+    # indices moved only from a high cone to its neighbours
+    changed = bundle.local_cycle_elements[np.flatnonzero(after != before)]
+    high = bundle.local_cycle_elements[np.flatnonzero(before > 1)]
+    EV = mesh.EV
+    near_high = np.isin(EV, high).any(axis=1)
+    neighbours = np.union1d(high, EV[near_high].ravel())
+    assert np.all(np.isin(changed, neighbours))
+    # away from the moved cones the field barely turns
+    edge = np.linalg.norm(mesh.V[EV[:, 0]] - mesh.V[EV[:, 1]], axis=1).mean()
+    far = np.linalg.norm(bundle.sources[:, None] - mesh.V[changed][None], axis=2).min(axis=1)
+    away = far > 2 * edge
+    assert away.sum() > 0.2 * bundle.n_spaces
+    turn = np.abs(np.angle(split.raw[:, 0] ** 4 / field.raw[:, 0] ** 4)) / 4
+    assert np.median(turn[away]) < 0.03 and np.median(turn[away]) < 0.25 * np.median(turn[~away])
+
+
+def test_a_field_without_high_cones_is_returned_as_it_is():
+    field = _smooth_field("bumpy.off")
+    assert field.sing_indices.max() <= 1
+    assert split_cones(field) is field
+
+
+def test_splitting_needs_a_matched_field():
+    bundle = FaceTangentBundle(load_mesh("bumpy.off"))
+    with pytest.raises(core.FieldError):
+        split_cones(core.power_field(bundle, 4).to_raw())
