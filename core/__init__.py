@@ -34,6 +34,7 @@ from .field_io import (
     write_singularities,
 )
 from .matching import curl, curl_matching, effort_to_indices, principal_matching, with_matching
+from .cone_splitting import split_cones
 from .hodge import (
     HodgeDecomposition,
     HodgeSolver,

@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 import core
-from core.cone_splitting import split_cones
 from core.tangent_bundle import FaceTangentBundle
 from conftest import load_mesh
 
@@ -19,7 +18,7 @@ def test_cones_above_a_quarter_are_split_into_their_neighbours():
     bundle, mesh = field.bundle, field.bundle.mesh
     before = field.cycle_indices[: bundle.n_local_cycles]
     assert before.max() >= 3
-    split = split_cones(field)
+    split = core.split_cones(field)
     after = split.cycle_indices[: bundle.n_local_cycles]
     assert after.max() <= 1
     # Poincare-Hopf, and the generator and boundary indices, are kept
@@ -45,10 +44,10 @@ def test_cones_above_a_quarter_are_split_into_their_neighbours():
 def test_a_field_without_high_cones_is_returned_as_it_is():
     field = _smooth_field("bumpy.off")
     assert field.sing_indices.max() <= 1
-    assert split_cones(field) is field
+    assert core.split_cones(field) is field
 
 
 def test_splitting_needs_a_matched_field():
     bundle = FaceTangentBundle(load_mesh("bumpy.off"))
     with pytest.raises(core.FieldError):
-        split_cones(core.power_field(bundle, 4).to_raw())
+        core.split_cones(core.power_field(bundle, 4).to_raw())
