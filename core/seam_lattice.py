@@ -224,7 +224,8 @@ def _integer_kernel(H):
     return W[:, alive]
 
 
-def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_vertices, to_original, gauge):
+def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_vertices, to_original, gauge,
+                 integer_components=None, equalities=None):
     """Lattice of the integer translations (and values at ``integer_vertices``).
 
     Parameters
@@ -238,13 +239,19 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
     integer_vertices : (s,) int64 original vertices whose values are rounded too.
     to_original : (nVc,) int64 original vertex of every cut vertex.
     gauge : (c,) int64 cut vertices held at 0.
+    integer_components : (t, 2) int64, optional
+        More rounded values: function ``i`` at cut vertex ``w``, rows ``(w, i)`` (e.g. the
+        function that is constant along a boundary).
+    equalities : (q, 3) int64, optional
+        Rows ``(wa, wb, i)``: function i takes one value at cut vertices wa and wb. Both
+        must be rounded (in ``integer_components``).
 
     Returns
     -------
-    SeamLattice over the translation variables and the variables of every cut copy of
-    the integer vertices, or None when it cannot be built (a reduction whose shifts are
-    not integer unimodular matrices, or coefficients too large), where rounding goes on
-    without it.
+    SeamLattice over the translation variables, the variables of every cut copy of the
+    integer vertices and the integer components, or None when it cannot be built (a
+    reduction whose shifts are not integer unimodular matrices, a component mixed with
+    others across the cut, or coefficients too large), where rounding goes on without it.
     """
     Q = _unimodular_integer(np.asarray(Q_edge))
     if Q is None:
@@ -254,37 +261,56 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
         copies, relations = _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv)
     except _NotIntegral:
         return None
-    integer_vertices = np.unique(np.asarray(integer_vertices, dtype=np.int64))
-    root_slot = {int(p): s for s, p in enumerate(integer_vertices)}
-    n_cols = n * (k_cut + len(integer_vertices))
     eye = np.eye(n, dtype=np.int64)
-    on_cut = {p for p, _, _ in copies.values()}
-    for p in integer_vertices:  # singular vertices off the cut: their single copy is the root
-        if int(p) not in on_cut:
-            w = int(np.flatnonzero(to_original == p)[0])
-            copies[w] = (int(p), eye, {})
+
+    def copy_of(w):
+        """(vertex, A, T) of cut vertex w; a vertex off the cut is its own root."""
+        return copies.get(int(w)) or (int(to_original[w]), eye, {})
+
+    integer_vertices = np.unique(np.asarray(integer_vertices, dtype=np.int64))
+    column = {}  # (original vertex, root component) -> lattice column after the translations
+    for p in integer_vertices:
+        for j in range(n):
+            column[(int(p), j)] = len(column)
+    components = np.zeros((0, 2), dtype=np.int64) if integer_components is None else np.asarray(integer_components)
+    try:
+        for w, i in components:
+            p, A, _ = copy_of(w)
+            j = np.flatnonzero(A[i])
+            if j.size != 1:
+                raise _NotIntegral  # a component mixed with others across the cut
+            column.setdefault((p, int(j[0])), len(column))
+    except _NotIntegral:
+        return None
+    n_cols = n * k_cut + len(column)
+
+    def linear_row(i, p, A, T, sign=1):
+        """{column: coefficient} of sign * function i of a copy (A, T) of vertex p."""
+        row = {}
+        for e, Te in T.items():
+            for j in range(n):
+                if Te[i, j]:
+                    row[e * n + j] = row.get(e * n + j, 0) + sign * int(Te[i, j])
+        for j in range(n):
+            if A[i, j]:
+                if (p, j) not in column:
+                    raise _NotIntegral  # a rounded value tied to a real one
+                c = n * k_cut + column[(p, j)]
+                row[c] = row.get(c, 0) + sign * int(A[i, j])
+        return row
 
     rows = []
 
     def add_rows(p, H, M):
-        integer = int(p) in root_slot
-        if not integer:
-            if np.any(H):
-                if round(abs(np.linalg.det(H))) != 0:
-                    return  # the vertex's real value absorbs the relation
-                raise _NotIntegral
-        for i in range(n):
-            row = {}
-            for e, Me in M.items():
-                for j in range(n):
-                    if Me[i, j]:
-                        row[e * n + j] = row.get(e * n + j, 0) + int(Me[i, j])
-            if integer:
-                base = n * (k_cut + root_slot[int(p)])
-                for j in range(n):
-                    if H[i, j]:
-                        row[base + j] = int(H[i, j])
-            row = {c: v for c, v in row.items() if v}
+        """The rows H f(root of p) + sum_e M[e] tau_e = 0 that constrain the integers."""
+        real = np.array([(p, j) not in column for j in range(n)])
+        touching = np.flatnonzero(np.any(H[:, real] != 0, axis=1)) if real.any() else np.zeros(0, dtype=np.int64)
+        if touching.size:
+            if np.linalg.matrix_rank(H[np.ix_(touching, np.flatnonzero(real))].astype(float)) < touching.size:
+                raise _NotIntegral  # the real values cannot absorb these rows
+        Hi = H * ~real[None, :]  # the real values absorb the touching rows
+        for i in np.setdiff1d(np.arange(n), touching):
+            row = {c: v for c, v in linear_row(i, p, Hi, M).items() if v}
             if row:
                 rows.append(row)
 
@@ -292,9 +318,14 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
         for p, H, M in relations:
             add_rows(p, H, M)
         for w in np.asarray(gauge, dtype=np.int64):
-            if int(w) in copies:
-                p, A, T = copies[int(w)]
-                add_rows(p, A, T)
+            add_rows(*copy_of(w))
+        for wa, wb, i in (np.zeros((0, 3), dtype=np.int64) if equalities is None else np.asarray(equalities)):
+            row = linear_row(i, *copy_of(wa))
+            for c, v in linear_row(i, *copy_of(wb), sign=-1).items():
+                row[c] = row.get(c, 0) + v
+            row = {c: v for c, v in row.items() if v}
+            if row:
+                rows.append(row)
     except _NotIntegral:
         return None
 
@@ -326,21 +357,23 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
     else:
         Y = np.eye(len(free), dtype=np.int64)
 
-    # the rounded variables: translations, then every cut copy of the integer vertices
+    # the rounded variables: translations, every cut copy of the integer vertices, then
+    # the integer components
     variables = [n_f_vars + np.arange(k_cut * n)]
     copy_rows = []
-    integer_copies = sorted(w for w, (p, _, _) in copies.items() if p in root_slot)
+    integer_set = {int(p) for p in integer_vertices}
+    integer_copies = np.flatnonzero(np.isin(to_original, integer_vertices))
     for w in integer_copies:
-        p, A, T = copies[w]
-        base = n * (k_cut + root_slot[p])
+        p, A, T = copy_of(w)
         for i in range(n):
-            row = {base + j: int(A[i, j]) for j in range(n) if A[i, j]}
-            for e, Te in T.items():
-                for j in range(n):
-                    if Te[i, j]:
-                        row[e * n + j] = row.get(e * n + j, 0) + int(Te[i, j])
-            copy_rows.append(row)
+            copy_rows.append(linear_row(i, p, A, T))
         variables.append(w * n + np.arange(n))
+    for w, i in sorted({(int(w), int(i)) for w, i in components}):
+        p, A, T = copy_of(w)
+        if p in integer_set:
+            continue
+        copy_rows.append(linear_row(i, p, A, T))
+        variables.append(np.array([w * n + i]))
     Z = sp.vstack([sp.eye(k_cut * n, n_cols, dtype=np.int64, format="csr"),
                    _sparse_rows(copy_rows, n_cols)], format="csr")
     basis = (Z @ U) @ Y
