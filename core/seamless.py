@@ -63,6 +63,8 @@ class SeamlessIntegration:
                                        together with the others (round_singularities).
     flipped : int                      faces where the map (f0, f1) is not locally injective: they
                                        fold over, or wrap twice around a vertex (0 for n = 1).
+    unrounded_boundary : int           boundary vertices left off their integer isoline
+                                       (boundary_isolines).
     """
 
     cut: object
@@ -76,6 +78,7 @@ class SeamlessIntegration:
     solves: int
     unrounded_singularities: int = 0
     flipped: int = 0
+    unrounded_boundary: int = 0
 
     @property
     def N_functions(self):
@@ -93,7 +96,7 @@ def _cyclic_shift(N, m):
     return P
 
 
-def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None):
+def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None, sides=None):
     """Fix variables to integers, stage by stage, re-solving after every choice.
 
     stages : list of (k,) int64 candidate variable ids. Candidates nearest an admissible
@@ -117,6 +120,10 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         Variables (f0, f1) at the corners of the faces whose corners are all singular
         vertices: once they are all on the grid the face's image is fixed, so a choice
         that leaves it collapsed or turned over counts as a contradiction too.
+    sides : ((k,) int64, (k,) int64, (k,) float64), optional
+        Variables a, b and a sign s: a - b must keep the sign s (a singular value on the
+        inner side of a boundary isoline); a choice that puts it on or across counts as
+        a contradiction too.
     relax : callable(variable) -> (SeamLattice, (k,) int64), optional
         With a lattice: the lattice without the integrality of the vertex of a variable
         that cannot be fixed in an earlier stage, and every variable of that vertex.
@@ -127,13 +134,15 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
     solves = 0
 
     def collisions(y):
-        same = np.zeros(0, dtype=bool) if apart is None else np.all(np.abs(y[apart[0]] - y[apart[1]]) < 1e-9, axis=1)
-        if pinned is None or len(pinned) == 0:
-            return same
-        u, v = y[pinned[..., 0]], y[pinned[..., 1]]
-        area = (u[:, 1] - u[:, 0]) * (v[:, 2] - v[:, 0]) - (u[:, 2] - u[:, 0]) * (v[:, 1] - v[:, 0])
-        on_grid = np.all(np.abs(y[pinned] - np.rint(y[pinned])) < 1e-9, axis=(1, 2))
-        return np.r_[same, on_grid & (area < 1e-9)]
+        bad = [np.zeros(0, dtype=bool) if apart is None else np.all(np.abs(y[apart[0]] - y[apart[1]]) < 1e-9, axis=1)]
+        if pinned is not None and len(pinned):
+            u, v = y[pinned[..., 0]], y[pinned[..., 1]]
+            area = (u[:, 1] - u[:, 0]) * (v[:, 2] - v[:, 0]) - (u[:, 2] - u[:, 0]) * (v[:, 1] - v[:, 0])
+            on_grid = np.all(np.abs(y[pinned] - np.rint(y[pinned])) < 1e-9, axis=(1, 2))
+            bad.append(on_grid & (area < 1e-9))
+        if sides is not None:
+            bad.append((y[sides[0]] - y[sides[1]]) * sides[2] < 1e-9)
+        return np.concatenate(bad)
 
     def nearest(c):
         """(value, step) nearest admissible value of variable c; step 0: determined."""
@@ -240,7 +249,7 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
                          rounding="batch", groups=None, lengths=False, density=None, injective=False,
-                         progress=None):
+                         boundary_isolines=False, progress=None):
     """Integrate a face-based N-field into seamless functions on its cut mesh.
 
     Parameters
@@ -271,6 +280,12 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         (translations, rounded values and seam conditions kept exactly) until every face
         turns counter-clockwise (:func:`untangle`). ``flipped`` in the result counts the
         faces where that could not be done (0 on success). Needs n >= 2 functions.
+    boundary_isolines : bool
+        Put the boundary on integer isolines (with ``integral``): along every boundary
+        edge within 30 degrees of the field, the function whose gradient is most nearly
+        perpendicular to the edge is constant, and rounded with the singular values (for
+        N = 4 the polygons along the boundary then become quads). ``unrounded_boundary``
+        counts the boundary vertices left off their isoline.
     progress : callable(fraction, text), optional
         Called during untangling.
 
@@ -371,6 +386,14 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     for w in first:
         for i in range(n):
             rows.append([r]); cols.append([w * n + i]); vals.append([1.0]); r += 1
+    boundary = np.zeros((0, 3), dtype=np.int64)
+    if boundary_isolines and integral:
+        boundary = _boundary_isolines(mesh, bundle, cut, interleaved @ U_pinv.T)
+        q = len(boundary)
+        rows += [r + np.arange(q), r + np.arange(q)]
+        cols += [boundary[:, 0] * n + boundary[:, 2], boundary[:, 1] * n + boundary[:, 2]]
+        vals += [np.ones(q), -np.ones(q)]
+        r += q
     base_C = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_vars))
     A_full = sp.bmat([[A, None], [None, sp.csr_matrix((k_cut * n, k_cut * n))]], format="csr")
     b_full = np.r_[b, np.zeros(k_cut * n)]
@@ -381,6 +404,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     solves = 1
     unroundable, fixed = [], []
     singular_vars = np.zeros(0, dtype=np.int64)
+    boundary_vars = np.unique(np.r_[boundary[:, 0], boundary[:, 1]] * n + np.r_[boundary[:, 2], boundary[:, 2]])
     if integral:
         # Singular values first: (I - Q) f = tau makes them half-integral for some integer
         # translations, so rounding them last could contradict the rounded translations.
@@ -388,7 +412,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         if round_singularities:
             singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
             singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
-            stages.append(singular_vars)
+        if round_singularities or boundary_vars.size:
+            stages.append(np.r_[singular_vars, boundary_vars])
         stages.append(n_f_vars + np.arange(k_cut * n))
         apart = pinned = None
         if round_singularities:
@@ -396,12 +421,16 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             if n >= 2:
                 corners = cut.F[np.isin(cut.to_original[cut.F], matched.sing_local_cycles).all(axis=1)]
                 pinned = corners[:, :, None] * n + np.arange(2)
+        sides = None
+        if round_singularities and len(boundary):
+            sides = _inner_side(cut, singular_vars, boundary, x, n, 3.0 / scale)
         vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
         on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
 
         def lattice_for(integer_vertices):
             return seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, np.r_[np.arange(k_cut), np.arange(k_cut)],
-                                Q_edge, integer_vertices, cut.to_original, first[first < nVc])
+                                Q_edge, integer_vertices, cut.to_original, first[first < nVc],
+                                np.c_[boundary_vars // n, boundary_vars % n], boundary)
 
         def relax(variable):
             nonlocal on_grid
@@ -411,7 +440,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             return lattice_for(on_grid), (copies[:, None] * n + np.arange(n)).ravel()
 
         x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice_for(on_grid),
-                                                          relax, pinned)
+                                                          relax, pinned, sides)
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
@@ -431,9 +460,50 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     singular_values = x[singular_vars]
     off_grid = singular_vars[np.abs(singular_values - np.rint(singular_values)) > 1e-9]
     unrounded = len(np.unique(cut.to_original[off_grid // n]))
+    boundary_values = x[boundary_vars]
+    off_line = boundary_vars[np.abs(boundary_values - np.rint(boundary_values)) > 1e-9]
+    unrounded_boundary = len(np.unique(cut.to_original[off_line // n]))
     flipped = int(not_injective(gx, gy, f[cut.F][:, :, :2], winding).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
-                               unrounded, flipped)
+                               unrounded, flipped, unrounded_boundary)
+
+
+def _boundary_isolines(mesh, bundle, cut, gradients, tolerance=np.radians(30)):
+    """(q, 3) int64 rows (wa, wb, i): function i is constant along a boundary edge, from cut
+    vertex wa to wb; i is the function whose target gradient ((2 nF, n) float64, rows 2f
+    and 2f + 1 the two coordinates in face f) is most nearly perpendicular to the edge.
+    Edges further than ``tolerance`` from that are left out."""
+    edges = np.flatnonzero(mesh.is_boundary_edge)
+    face = np.where(mesh.EF[edges, 0] >= 0, mesh.EF[edges, 0], mesh.EF[edges, 1])
+    a, b = mesh.EV[edges, 0], mesh.EV[edges, 1]
+    d = mesh.V[b] - mesh.V[a]
+    d2 = np.c_[np.einsum("ij,ij->i", d, bundle.basis_x[face]), np.einsum("ij,ij->i", d, bundle.basis_y[face])]
+    g = np.stack([gradients[2 * face], gradients[2 * face + 1]], axis=2)  # (k, n, 2)
+    along = np.abs(np.einsum("kij,kj->ki", g, d2))
+    size = np.linalg.norm(g, axis=2) * np.linalg.norm(d2, axis=1)[:, None]
+    cosine = np.divide(along, size, out=np.ones_like(along), where=size > 0)
+    i = np.argmin(cosine, axis=1)
+    keep = cosine[np.arange(len(edges)), i] < np.sin(tolerance)
+    wa = cut.F[face, np.argmax(mesh.F[face] == a[:, None], axis=1)]
+    wb = cut.F[face, np.argmax(mesh.F[face] == b[:, None], axis=1)]
+    return np.c_[wa, wb, i][keep].astype(np.int64)
+
+
+def _inner_side(cut, singular_vars, boundary, x, n, distance):
+    """(a, b, sign) for ``_round_to_integers``: the value a of a singular vertex near a
+    boundary isoline (closer than ``distance``, and in the same chart: the solution x
+    places them less than 3 units apart) against the isoline's value b, and the side of
+    it the singular vertex is on in x."""
+    singular = np.unique(singular_vars // n)
+    ends = np.unique(np.r_[boundary[:, [0, 2]], boundary[:, [1, 2]]], axis=0)
+    if singular.size == 0 or ends.size == 0:
+        return None
+    near = cKDTree(cut.V[ends[:, 0]]).query_ball_point(cut.V[singular], distance)
+    pairs = np.array([(w, k) for w, ks in zip(singular, near) for k in ks], dtype=np.int64).reshape(-1, 2)
+    w, (b, i) = pairs[:, 0], ends[pairs[:, 1]].T
+    same_chart = np.all(np.abs(x[w[:, None] * n + np.arange(n)] - x[b[:, None] * n + np.arange(n)]) < 3, axis=1)
+    a, b = (w * n + i)[same_chart], (b * n + i)[same_chart]
+    return a, b, np.sign(x[a] - x[b])
 
 
 def _must_wrap_once(mesh, cut, singular_vertices, Q_edge):

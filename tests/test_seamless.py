@@ -269,3 +269,60 @@ def test_rounding_keeps_nearby_singularities_on_different_grid_points():
     apart, _, left, _ = _round_to_integers(system, system.solve(), stages, "batch", blocks)
     assert not left and np.allclose(apart, np.rint(apart), atol=1e-12)
     assert np.abs(apart[:2] - apart[2:]).max() > 0.5
+
+
+def test_rounding_keeps_a_triangle_of_singular_corners_from_collapsing():
+    # three corners (u, v) that all round onto the line v = 0
+    from core.linear_solvers import ConstrainedSolver
+    from core.seamless import _round_to_integers
+
+    b = np.array([0.1, 0.1, 1.2, 0.2, 2.1, 0.3])
+    system = ConstrainedSolver(sp.identity(6, format="csr"), sp.csr_matrix((0, 6)), b, np.zeros(0), 1e-12)
+    corners = np.arange(6).reshape(1, 3, 2)
+
+    def area(y):
+        u, v = y[corners[0, :, 0]], y[corners[0, :, 1]]
+        return (u[1] - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (v[1] - v[0])
+
+    assert area(b) > 0
+    free, _, _, _ = _round_to_integers(system, system.solve(), [np.arange(6)], "batch")
+    assert abs(area(free)) < 1e-12  # what rounding alone does
+    guarded, _, left, _ = _round_to_integers(system, system.solve(), [np.arange(6)], "batch", pinned=corners)
+    assert not left and np.allclose(guarded, np.rint(guarded), atol=1e-12)
+    assert area(guarded) > 0.5
+
+
+def test_rounding_keeps_a_singular_value_inside_the_boundary_isoline():
+    from core.linear_solvers import ConstrainedSolver
+    from core.seamless import _round_to_integers
+
+    b = np.array([0.4, 0.3])  # a singular value just inside a boundary value
+    system = ConstrainedSolver(sp.identity(2, format="csr"), sp.csr_matrix((0, 2)), b, np.zeros(0), 1e-12)
+    free, _, _, _ = _round_to_integers(system, system.solve(), [np.arange(2)], "batch")
+    assert abs(free[0] - free[1]) < 1e-12
+    sides = (np.array([0]), np.array([1]), np.array([1.0]))
+    guarded, _, left, _ = _round_to_integers(system, system.solve(), [np.arange(2)], "batch", sides=sides)
+    assert not left and np.allclose(guarded, np.rint(guarded)) and guarded[0] > guarded[1]
+
+
+def test_boundary_on_integer_isolines():
+    mesh = load_mesh("vase.off")
+    bundle = core.FaceTangentBundle(mesh)
+    faces, directions = core.edge_constraints(mesh, mesh.is_boundary_edge)
+    field = core.principal_matching(core.power_field(bundle, 4, faces, directions).to_raw())
+    scale = 1 / np.sqrt(mesh.face_areas.sum() / 1500)
+    res = core.seamless_integration(field, scale=scale, round_singularities=True, boundary_isolines=True)
+    assert res.unrounded_singularities == 0 and res.unrounded_boundary == 0
+    residual, _ = seam_residuals(res, field)
+    assert residual < 1e-9
+    # along every boundary edge one of the two functions is constant, at an integer
+    edges = np.flatnonzero(mesh.is_boundary_edge)
+    face = np.maximum(mesh.EF[edges, 0], mesh.EF[edges, 1])
+    ends = [res.cut.F[face, np.argmax(mesh.F[face] == mesh.EV[edges, k][:, None], axis=1)] for k in (0, 1)]
+    f0, f1 = res.functions[ends[0]], res.functions[ends[1]]
+    constant = np.abs(f0 - f1) < 1e-9
+    integral = np.abs(f0 - np.rint(f0)) < 1e-9
+    assert np.all(np.any(constant & integral, axis=1))
+    plain = core.seamless_integration(field, scale=scale, round_singularities=True)
+    g0, g1 = plain.functions[ends[0]], plain.functions[ends[1]]
+    assert not np.all(np.any((np.abs(g0 - g1) < 1e-9) & (np.abs(g0 - np.rint(g0)) < 1e-9), axis=1))
