@@ -311,6 +311,26 @@ def test_quad_remesh_makes_a_new_quad_object(core):
     assert len(_results(ob, "quad_remesh")) == 1
 
 
+def test_quad_remesh_of_suzanne_is_pure_quads(core):
+    """Blender's Suzanne, subdivided once: its eye holes' rims lie on isolines too."""
+    ob = _suzanne()
+    mod = ob.modifiers.new("sub", 'SUBSURF')
+    mod.levels = 1
+    with bpy.context.temp_override(active_object=ob, object=ob):
+        bpy.ops.object.modifier_apply(modifier=mod.name)
+    V, T, _ = arrays(ob)
+    mesh = core.TriMesh(V, T)
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=3000) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    sizes = np.empty(len(quads.data.polygons), np.int32)
+    quads.data.polygons.foreach_get("loop_total", sizes)
+    assert np.all(sizes == 4) and 2000 < len(sizes) < 4000
+    V, T, _ = arrays(quads)
+    out = core.TriMesh(V, T)  # raises for a non-manifold or inconsistently oriented mesh
+    assert out.euler_characteristic == mesh.euler_characteristic
+    assert len(out.boundary_loops) == len(mesh.boundary_loops) == 4
+
+
 def _stored_field(ob, core):
     """The stored field of ob, expanded to its triangles (core mesh, bundle, field)."""
     V, T, P = arrays(ob)

@@ -388,7 +388,23 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
         for (u, v), iso in edges.items():
             if iso and u < v:
                 iso_pieces.add((u, v))
-    return _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary)
+    corners = {keys[("v", int(v))] for v in _parameter_corners(integration, mesh) if ("v", int(v)) in keys}
+    return _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary, corners)
+
+
+def _parameter_corners(integration, mesh):
+    """(k,) int64 boundary vertices where the map (f0, f1) turns by less than 3/4 pi: the
+    corners of the parameter domain (none for a single function)."""
+    values = integration.functions
+    if values.shape[1] < 2:
+        return np.zeros(0, dtype=np.int64)
+    uv = values[integration.cut.F][:, :, :2]  # (nF, 3, 2)
+    angle = np.zeros(mesh.n_vertices)
+    for k in range(3):
+        a, b = uv[:, (k + 1) % 3] - uv[:, k], uv[:, (k + 2) % 3] - uv[:, k]
+        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        np.add.at(angle, mesh.F[:, k], np.abs(np.arctan2(cross, np.einsum("ij,ij->i", a, b))))
+    return np.flatnonzero(mesh.is_boundary_vertex & (angle < 0.75 * np.pi))
 
 
 _FILTER = 1e-12  # far above the rounding error of float products of coordinates in [0, 1]
@@ -458,8 +474,11 @@ def _det3(m):
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
 
 
-def _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary):
-    """Merge cells across non-isoline pieces inside the surface; read off polygons."""
+def _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary, corners=frozenset()):
+    """Merge cells across non-isoline pieces inside the surface; read off polygons.
+
+    iso_pieces : set of undirected isoline pieces (u, v); corners : point ids of corners
+    of the parameter domain on the boundary."""
     parent = list(range(len(cells)))
 
     def find(x):
@@ -483,7 +502,8 @@ def _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary):
         for x, y, iso, piece in record:
             if iso or piece in boundary_piece:
                 region_edges.setdefault(r, {})[x] = y
-    # vertices that stay: isoline crossings and isoline ends on the boundary
+    # vertices that stay: isoline crossings, isoline ends on the boundary, and corners of
+    # the parameter domain where two isolines running along the boundary meet
     degree = {}
     for u, v in iso_pieces:
         degree[u] = degree.get(u, 0) + 1
@@ -492,7 +512,7 @@ def _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary):
         _, u, v = piece
         degree[u] = degree.get(u, 0) + 1
         degree[v] = degree.get(v, 0) + 1
-    keep = {p for p, d in degree.items() if d >= 3}
+    keep = {p for p, d in degree.items() if d >= 3 or d == 2 and p in corners}
     faces, open_regions = [], 0
     new_id = {}
     for r, succ in region_edges.items():

@@ -205,11 +205,12 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     for round_singularities in (True, False):
         try:
             integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
-                                               density=density, injective=injective,
+                                               density=density, injective=injective, boundary_isolines=align_boundary,
                                                progress=lambda fraction, text: report(0.5 + 0.2 * fraction, text))
         except DirectionalError:
             continue
-        pure = round_singularities and integration.unrounded_singularities == 0
+        pure = (round_singularities and integration.unrounded_singularities == 0
+                and integration.unrounded_boundary == 0)
         break
     if integration is None:
         raise FieldError("The field could not be integrated seamlessly.")

@@ -161,13 +161,24 @@ def test_symmetric_remesh_is_valid_and_refuses_a_wrong_plane():
         core.quad_remesh(mesh, 800, symmetry=([0, 0, 0], [0.3, 1, 0]))
 
 
-def test_on_an_open_mesh_the_only_other_polygons_lie_along_the_boundary():
-    mesh = load_mesh("vase.off")
-    result = core.quad_remesh(mesh, 1500)
-    others = sum(len(f) != 4 for f in result.faces)
-    assert 0 < others < 0.05 * len(result.faces)
-    assert f"{others} of the other polygons lie along the boundary" in result.message
+# The boundary lies on integer isolines: the polygons along it are quads too, with a
+# corner of the parameter domain at each corner of the plane.
+@pytest.mark.parametrize("name, target", [("vase.off", 1500), ("plane.obj", 1000), ("half-torus.obj", 1000)])
+def test_open_meshes_remesh_to_pure_quads_with_the_boundary_on_isolines(name, target):
+    mesh = load_mesh(name)
+    result = core.quad_remesh(mesh, target)
+    assert result.pure_quad, result.message
     quality = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
+    assert quality.quad_fraction == 1.0
     assert quality.manifold and quality.flipped_faces == 0
     assert quality.boundary_loops == len(mesh.boundary_loops)
     assert quality.euler_characteristic == mesh.euler_characteristic
+    assert quality.hausdorff_symmetric < 0.01
+    # the output's boundary vertices lie on the input's boundary edges
+    out = core.TriMesh(result.V, np.array([[f[0], f[i], f[i + 1]] for f in result.faces for i in (1, 2)]))
+    ends = mesh.V[mesh.EV[mesh.is_boundary_edge]]  # (b, 2, 3)
+    p = out.V[out.is_boundary_vertex][:, None, :]
+    e = ends[None, :, 1] - ends[None, :, 0]
+    t = np.clip(np.einsum("ijk,ijk->ij", p - ends[None, :, 0], e) / np.einsum("ijk,ijk->ij", e, e), 0, 1)
+    distance = np.linalg.norm(p - (ends[None, :, 0] + t[..., None] * e), axis=2).min(axis=1)
+    assert distance.max() < 1e-9 * mesh.bounding_box_diagonal
