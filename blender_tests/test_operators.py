@@ -538,6 +538,34 @@ def test_parameterization_without_fold_overs(core):
     assert folds[0] > 0 and folds[1] == 0, folds
 
 
+def test_boundary_on_grid_lines(core):
+    ob = _suzanne()  # its eye holes' rims
+    assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
+    assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, boundary_isolines=True) == {'FINISHED'}
+    me = ob.data
+    uv = np.empty(2 * len(me.loops), np.float32)
+    me.uv_layers["Directional Seamless"].uv.foreach_get("vector", uv)
+    uv = uv.reshape(-1, 2).astype(float)
+    corner_vert = np.empty(len(me.loops), np.int32)
+    me.attributes[".corner_vert"].data.foreach_get("value", corner_vert)
+    starts = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    totals = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_total", totals)
+    sides = {}
+    for s, t in zip(starts, totals):
+        for i in range(t):
+            a, b = s + i, s + (i + 1) % t
+            sides.setdefault(frozenset((corner_vert[a], corner_vert[b])), []).append((a, b))
+    rims = [pair[0] for pair in sides.values() if len(pair) == 1]
+    assert len(rims) > 20
+    # float32 UVs: along every rim edge u or v is one integer at both ends
+    for a, b in rims:
+        same = np.abs(uv[a] - uv[b]) < 1e-4
+        on_line = np.abs(uv[a] - np.rint(uv[a])) < 1e-4
+        assert np.any(same & on_line), (uv[a], uv[b])
+
+
 def test_singularities_that_cannot_all_be_on_grid_points_still_give_a_layout(core):
     # at spacing 1 most of Suzanne's 126 singularities lie closer together than a grid
     # spacing: they cannot all take distinct grid points

@@ -545,6 +545,10 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
     round_singularities: BoolProperty(name="Singularities on Grid Points",
                                       description="Put every singularity on an integer grid point "
                                                   "(pure quads for N = 4)", default=False)
+    boundary_isolines: BoolProperty(name="Boundary on Grid Lines",
+                                    description="Put the mesh boundary on integer grid lines where the field follows "
+                                                "it (fully seamless layouts; quads along the boundary for N = 4)",
+                                    default=False)
     pack: BoolProperty(name="Packed Layer", description="Also add a layer with the charts packed into the unit "
                                                         "square (xatlas), for baking", default=False)
     mark_seams: BoolProperty(name="Mark Seams", description="Mark the cut edges as UV seams on the mesh",
@@ -566,13 +570,13 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             raise mesh_data.BlenderMeshError("A UV layout needs two independent functions: use N = 3 or more.")
         scale = 1.0 / (self.spacing * _mean_edge_length(mesh))
         integral, round_singularities, pack = self.seamless == 'INTEGER', self.round_singularities, self.pack
-        lengths, injective = self.use_lengths, self.injective
+        lengths, injective, boundary_isolines = self.use_lengths, self.injective, self.boundary_isolines
 
         def work(progress):
             progress(0.05, "integrating the field")
             groups = core.polygon_groups(bundle, poly)
             options = dict(scale=scale, integral=integral, groups=groups, lengths=lengths, injective=injective,
-                           progress=lambda fraction, text: progress(0.5 + 0.3 * fraction,
+                           boundary_isolines=boundary_isolines, progress=lambda fraction, text: progress(0.5 + 0.3 * fraction,
                                                                     "removing fold-overs: " + text))
             try:
                 result = core.seamless_integration(field, round_singularities=round_singularities, **options)
@@ -643,6 +647,8 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             problems.append("some folds could not be removed")
         if self.round_singularities and off_grid:
             problems.append(f"{off_grid} singularities could not be put on grid points")
+        if result.unrounded_boundary:
+            problems.append(f"{result.unrounded_boundary} boundary vertices could not be put on grid lines")
         self.report({'WARNING'} if problems else {'INFO'},
                     f"UV layer 'Directional Seamless' ({kind} seamless, {len(result.cut_edges)} cut edges, "
                     f"{result.flipped} flipped triangles, {result.solves} solves)"

@@ -101,10 +101,12 @@ class VIEW3D_PT_directional_parameterize(_DirectionalPanel, bpy.types.Panel):
         layout.use_property_split = True
         layout.prop(settings, "uv_spacing")
         layout.prop(settings, "uv_round_singularities")
+        layout.prop(settings, "uv_boundary_isolines")
         layout.prop(settings, "uv_pack")
         op = layout.operator("directional.parameterize", icon='UV')
         op.spacing, op.round_singularities, op.pack = (settings.uv_spacing, settings.uv_round_singularities,
                                                        settings.uv_pack)
+        op.boundary_isolines = settings.uv_boundary_isolines
 
 
 class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):

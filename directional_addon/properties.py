@@ -80,6 +80,8 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                               default=3.0, min=0.05, max=1000.0)
     uv_round_singularities: BoolProperty(name="Singularities on Grid Points",
                                          description="Put every singularity on an integer grid point", default=False)
+    uv_boundary_isolines: BoolProperty(name="Boundary on Grid Lines",
+                                       description="Put the mesh boundary on integer grid lines", default=False)
     uv_pack: BoolProperty(name="Packed Layer", description="Also add a layer packed into the unit square (xatlas)",
                           default=False)
     remesh_faces: IntProperty(name="Target Faces", description="About how many quads to make",
