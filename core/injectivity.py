@@ -167,7 +167,7 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
         start = int(flipped.sum())
         size, previous = rings, None
         while (flipped & ~ignored).any():
-            region = _grow(F, flipped & ~ignored, size, n_vertices)
+            region = _grow(surface, flipped & ~ignored, size, surface.max() + 1)
             if previous is not None and np.array_equal(region, previous) or size > max_rings:
                 break  # the region has filled the folds' components, or is large enough
             previous = region
@@ -189,6 +189,9 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
         return x, flipped
 
     n_vertices = F.max() + 1
+    # regions grow across the cut (by original vertices): the copies of a cut vertex are
+    # tied by the seam conditions, so one copy can move only with the others
+    surface = F if winding is None else winding[0]
     untangled, flipped = run(x, np.zeros(nF, dtype=bool))
     if flipped.any():
         # Faces that cannot be unfolded (e.g. all corners pinned by rounded values) would
