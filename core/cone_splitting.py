@@ -19,7 +19,7 @@ from .index_prescription import IndexPrescriptionSolver
 from .matching import matching_for_rotations, with_matching
 
 
-def split_cones(field, max_index=1):
+def split_cones(field, max_index=1, cancel_within=None):
     """The field with every singularity of index above ``max_index / N`` split.
 
     Parameters
@@ -28,6 +28,9 @@ def split_cones(field, max_index=1):
         an N-RoSy.
     max_index : int
         Largest index numerator kept.
+    cancel_within : float, optional
+        Also cancel pairs of opposite cones closer than this (straight-line distance),
+        nearest pairs first: below the grid spacing no quad mesh can hold them apart.
 
     Returns
     -------
@@ -67,6 +70,8 @@ def split_cones(field, max_index=1):
             target = rows[room][order[0]]
             new[r] -= 1
             new[target] += 1
+    if cancel_within:
+        _cancel_close_pairs(new, bundle.local_cycle_elements, mesh.V, cancel_within)
     moved = np.flatnonzero(new != old)
     if moved.size == 0:
         return field
@@ -85,3 +90,21 @@ def split_cones(field, max_index=1):
     turned = CartesianField.from_raw(bundle, field.raw * np.exp(1j * sum_to_root(parent, step))[:, None])
     # the old rotations plus the new ones, which may exceed pi / N: not principal matching
     return with_matching(turned, matching_for_rotations(turned, field.effort / N + rotation))
+
+
+def _cancel_close_pairs(indices, elements, V, distance):
+    """Zero pairs of opposite indices (in place) whose elements lie within ``distance``."""
+    live = np.flatnonzero(indices)
+    if live.size < 2:
+        return
+    pairs = cKDTree(V[elements[live]]).query_pairs(distance, output_type="ndarray")
+    if len(pairs) == 0:
+        return
+    a, b = live[pairs[:, 0]], live[pairs[:, 1]]
+    length = np.linalg.norm(V[elements[a]] - V[elements[b]], axis=1)
+    for i in np.argsort(length, kind="stable"):
+        x, y = a[i], b[i]
+        if indices[x] * indices[y] < 0:
+            step = min(abs(indices[x]), abs(indices[y]))
+            indices[x] -= np.sign(indices[x]) * step
+            indices[y] -= np.sign(indices[y]) * step

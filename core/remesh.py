@@ -20,6 +20,7 @@ from .tangent_bundle import FaceTangentBundle
 _FEATURE_SMOOTHING = 2  # rounds of averaging along detected sharp features (rocker arm at
 # 3,000 faces: 45 singularities instead of 59; see edge_constraints)
 _FEATURE_WEIGHT = 1.0  # soft alignment to detected sharp features, against the field's smoothness
+_CANCEL = 0.5  # grid spacings
 _FIRM = 1e3  # alignment weight that stands for "exactly" among soft ones
 
 
@@ -193,13 +194,14 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         field = power_field(bundle, 4, f_e, d_e)
     else:
         field = power_field(bundle, 4)
-    # +2/4 cones make doublets, +3/4 ones a quad folded onto itself
-    field = split_cones(principal_matching(field.to_raw()))
+    spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
+    # +2/4 cones make doublets, +3/4 ones a quad folded onto itself; opposite cones much
+    # closer than a quad fold the quads between them
+    field = split_cones(principal_matching(field.to_raw()), cancel_within=_CANCEL * spacing)
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()
     report(0.2, "integrating")
-    spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
     density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
     integration, pure = None, False
     for round_singularities in (True, False):

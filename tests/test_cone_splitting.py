@@ -51,3 +51,21 @@ def test_splitting_needs_a_matched_field():
     bundle = FaceTangentBundle(load_mesh("bumpy.off"))
     with pytest.raises(core.FieldError):
         core.split_cones(core.power_field(bundle, 4).to_raw())
+
+
+def test_close_opposite_cones_cancel():
+    field = _smooth_field("decimated-knight.off")
+    bundle, mesh = field.bundle, field.bundle.mesh
+    reach = 0.05 * mesh.bounding_box_diagonal
+
+    def close_opposite_pairs(f):
+        v, k = f.sing_local_cycles, f.sing_indices
+        d = np.linalg.norm(mesh.V[v][:, None] - mesh.V[v][None], axis=2)
+        return int(np.sum((d < reach) & (k[:, None] * k[None, :] < 0)) // 2)
+
+    assert close_opposite_pairs(field) > 0
+    simpler = core.split_cones(field, cancel_within=reach)
+    assert close_opposite_pairs(simpler) == 0
+    assert len(simpler.sing_local_cycles) < len(field.sing_local_cycles)
+    assert simpler.sing_indices.sum() == 4 * mesh.euler_characteristic
+    assert simpler.sing_indices.max() <= 1
