@@ -204,10 +204,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     report(0.2, "integrating")
     density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
     integration, pure = None, False
-    for round_singularities in (True, False):
+    # fall back to real singular values, then to a boundary off the isolines
+    for round_singularities, on_isolines in ((True, align_boundary), (False, align_boundary), (False, False)):
         try:
             integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
-                                               density=density, injective=injective, boundary_isolines=align_boundary,
+                                               density=density, injective=injective, boundary_isolines=on_isolines,
                                                progress=lambda fraction, text: report(0.5 + 0.2 * fraction, text))
         except DirectionalError:
             continue

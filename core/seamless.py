@@ -124,9 +124,10 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         Variables a, b and a sign s: a - b must keep the sign s (a singular value on the
         inner side of a boundary isoline); a choice that puts it on or across counts as
         a contradiction too.
-    relax : callable(variable) -> (SeamLattice, (k,) int64), optional
+    relax : callable(variable) -> (SeamLattice or None, (k,) int64), optional
         With a lattice: the lattice without the integrality of the vertex of a variable
-        that cannot be fixed in an earlier stage, and every variable of that vertex.
+        that cannot be fixed in an earlier stage (None if it cannot be built), and every
+        variable of that vertex.
     Returns the solution, the number of solves, the candidates left fractional and the
     variables fixed.
     """
@@ -236,8 +237,8 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
                 keep = ~np.isin(fixed_cols, released)
                 fixed_cols[:] = np.asarray(fixed_cols, dtype=np.int64)[keep].tolist()
                 fixed_vals[:] = np.asarray(fixed_vals)[keep].tolist()
-                for fc, fv in zip(fixed_cols, fixed_vals):
-                    lattice.fix(fc, fv)
+                for fc, fv in zip(fixed_cols, fixed_vals) if lattice is not None else ():
+                    lattice.fix(fc, fv)  # (without a lattice for the rest, rounding goes on as without one)
                 gone = np.isin(candidates, released)
                 skip |= gone
                 unroundable.extend(candidates[gone].tolist())
@@ -413,7 +414,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
             singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
         if round_singularities or boundary_vars.size:
-            stages.append(np.r_[singular_vars, boundary_vars])
+            stages.append(np.unique(np.r_[singular_vars, boundary_vars]))
         stages.append(n_f_vars + np.arange(k_cut * n))
         apart = pinned = None
         if round_singularities:
