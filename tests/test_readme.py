@@ -1,0 +1,17 @@
+"""The README's core example runs as written (on the data it names)."""
+
+import os
+import re
+
+import core
+from conftest import DATA, ROOT
+
+
+def test_the_core_example_in_the_readme_runs(monkeypatch):
+    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+        text = f.read()
+    (code,) = re.findall(r"```python\n(import core.*?)```", text, flags=re.S)
+    monkeypatch.chdir(DATA)
+    scope = {"points": core.read_mesh("bumpy.off").V[:6:2]}  # a stroke along the surface
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["remeshed"].pure_quad
