@@ -228,6 +228,23 @@ def test_prescribed_singularities_are_what_the_field_gets(core):
         run(bpy.ops.directional.prescribe_singularity, ob, action='SET', index=1)
 
 
+def _edge_loops(me):
+    """The loops' vertices (n_loops,), and {(va, vb) sorted: [(loop, next loop) of every
+    polygon side on that edge]}."""
+    corner_vert = np.empty(len(me.loops), np.int32)
+    me.attributes[".corner_vert"].data.foreach_get("value", corner_vert)
+    starts = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_start", starts)
+    totals = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_total", totals)
+    sides = {}
+    for s, t in zip(starts, totals):
+        for i in range(t):
+            a, b = s + i, s + (i + 1) % t
+            sides.setdefault(tuple(sorted((corner_vert[a], corner_vert[b]))), []).append((a, b))
+    return corner_vert, sides
+
+
 @pytest.mark.parametrize("mesh_name", ["torus", "suzanne"])
 def test_seamless_uv_layer(mesh_name, core):
     ob = _make(mesh_name, core)
@@ -249,20 +266,9 @@ def test_seamless_uv_layer(mesh_name, core):
     assert packed.min() >= 0 and packed.max() <= 1
     # across every edge, the UVs of the two sides differ by a grid symmetry:
     # a rotation by a multiple of 90 degrees plus an integer translation
-    corner_vert = np.empty(len(me.loops), np.int32)
-    me.attributes[".corner_vert"].data.foreach_get("value", corner_vert)
-    starts = np.empty(len(me.polygons), np.int32)
-    me.polygons.foreach_get("loop_start", starts)
-    totals = np.empty(len(me.polygons), np.int32)
-    me.polygons.foreach_get("loop_total", totals)
-    sides = {}
-    for p, (s, t) in enumerate(zip(starts, totals)):
-        loops = list(range(s, s + t))
-        for i in range(t):
-            a, b = loops[i], loops[(i + 1) % t]
-            key = tuple(sorted((corner_vert[a], corner_vert[b])))
-            ends = {corner_vert[a]: uv[a], corner_vert[b]: uv[b]}
-            sides.setdefault(key, []).append(ends)
+    corner_vert, edge_loops = _edge_loops(me)
+    sides = {key: [{corner_vert[a]: uv[a], corner_vert[b]: uv[b]} for a, b in loops]
+             for key, loops in edge_loops.items()}
     rotations = [np.array([[1, 0], [0, 1]]), np.array([[0, -1], [1, 0]]), np.array([[-1, 0], [0, -1]]),
                  np.array([[0, 1], [-1, 0]])]
     jumps = 0
@@ -546,18 +552,8 @@ def test_boundary_on_grid_lines(core):
     uv = np.empty(2 * len(me.loops), np.float32)
     me.uv_layers["Directional Seamless"].uv.foreach_get("vector", uv)
     uv = uv.reshape(-1, 2).astype(float)
-    corner_vert = np.empty(len(me.loops), np.int32)
-    me.attributes[".corner_vert"].data.foreach_get("value", corner_vert)
-    starts = np.empty(len(me.polygons), np.int32)
-    me.polygons.foreach_get("loop_start", starts)
-    totals = np.empty(len(me.polygons), np.int32)
-    me.polygons.foreach_get("loop_total", totals)
-    sides = {}
-    for s, t in zip(starts, totals):
-        for i in range(t):
-            a, b = s + i, s + (i + 1) % t
-            sides.setdefault(frozenset((corner_vert[a], corner_vert[b])), []).append((a, b))
-    rims = [pair[0] for pair in sides.values() if len(pair) == 1]
+    _, edge_loops = _edge_loops(me)
+    rims = [loops[0] for loops in edge_loops.values() if len(loops) == 1]
     assert len(rims) > 20
     # float32 UVs: along every rim edge u or v is one integer at both ends
     for a, b in rims:
