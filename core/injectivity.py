@@ -52,30 +52,34 @@ def _jacobian(gx, gy, values):
 
 
 def branch_vertices(F, values, check):
-    """(nV,) bool: checked vertices where the faces around wrap more than once.
+    """(nV,) bool: checked vertices where the faces around wrap a wrong number of times.
 
     F : (nF, 3) int64 vertex of every corner (the original vertex, so that faces on both
     sides of a cut add up; valid where the cut's transitions are rotations).
     values : (nF, 3, 2) the map at the corners; check : (nV,) bool vertices whose angles
-    must add up to 2 pi.
+    must add up to 2 pi, or (nV,) float64 the angle each must add up to (nan: unchecked;
+    2 pi (1 - k / N) at a cone of index k / N).
     """
+    check = np.asarray(check)
+    expected = np.where(check, 2 * np.pi, np.nan) if check.dtype == bool else check.astype(np.float64)
     angles = np.empty(F.shape)
     for k in range(3):
         u = values[:, (k + 1) % 3] - values[:, k]
         v = values[:, (k + 2) % 3] - values[:, k]
         angles[:, k] = np.arctan2(np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]), np.einsum("fi,fi->f", u, v))
-    total = np.bincount(F.ravel(), angles.ravel(), minlength=len(check))
-    return check & (total > 3 * np.pi)
+    total = np.bincount(F.ravel(), angles.ravel(), minlength=len(expected))
+    with np.errstate(invalid="ignore"):
+        return np.abs(total - expected) > np.pi  # False where unchecked (nan)
 
 
 def not_injective(gx, gy, values, winding=None, reference=None):
     """(nF,) bool faces where the map is not locally injective: they fold or collapse
     (det at most 1e-8 ``reference``, by default the median |det|), or they touch a vertex
-    where the faces wrap twice.
+    where the faces wrap a wrong number of times.
 
     gx, gy : (nF, 3) gradient coefficients; values : (nF, 3, 2) the map at the corners;
-    winding : ((nF, 3) int64, (nV,) bool), optional, the vertex of every corner and the
-    vertices to check (:func:`branch_vertices`).
+    winding : ((nF, 3) int64, (nV,) bool or float64), optional, the vertex of every corner
+    and the vertices to check, or the angle each must turn by (:func:`branch_vertices`).
     """
     det = jacobian_determinants(gx, gy, values)
     bad = folded(det) if reference is None else det <= 1e-8 * reference
@@ -83,7 +87,7 @@ def not_injective(gx, gy, values, winding=None, reference=None):
 
 
 def _around_branch_points(values, winding):
-    """(nF,) bool faces that touch a vertex where the faces wrap twice (none without
+    """(nF,) bool faces that touch a vertex where the faces wrap wrongly (none without
     ``winding``)."""
     if winding is None:
         return np.zeros(len(values), dtype=bool)
@@ -115,9 +119,10 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
     gx, gy : (nF, 3) float64        from :func:`face_gradients`.
     target : (nF, 2, 2) float64     the target Jacobian per face (row i: gradient of f_i).
     masses : (nF,) float64          face areas.
-    winding : ((nF, 3) int64, (nV,) bool), optional
+    winding : ((nF, 3) int64, (nV,) bool or float64), optional
                                     the vertex of every corner and the vertices whose faces
-                                    must wrap once (:func:`branch_vertices`).
+                                    must wrap once, or the angle each must turn by
+                                    (:func:`branch_vertices`).
     margin : float                  the penalty pushes det above ``margin * det(target)``.
     rings, max_rings : int          rings of faces around the folds that may move: ``rings``
                                     first, doubled while folds are left, up to ``max_rings``.

@@ -62,7 +62,7 @@ class SeamlessIntegration:
     unrounded_singularities : int      singular vertices whose values could not all be made integral
                                        together with the others (round_singularities).
     flipped : int                      faces where the map (f0, f1) is not locally injective: they
-                                       fold over, or wrap twice around a vertex (0 for n = 1).
+                                       fold over, or wrap wrongly around a vertex (0 for n = 1).
     unrounded_boundary : int           boundary vertices left off their integer isoline
                                        (boundary_isolines).
     """
@@ -447,7 +447,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             raise FieldError("Rounding the translations to integers failed: they contradict each other.")
     if n >= 2:
         gx, gy = face_gradients(G, cut.F)
-        winding = (mesh.F, _must_wrap_once(mesh, cut, matched.sing_local_cycles, Q_edge))
+        winding = (mesh.F, _turning_angles(mesh, cut, matched.sing_local_cycles, matched.sing_indices, N, Q_edge))
     if injective:
         t = interleaved @ U_pinv.T  # target gradients of the independent functions
         target = np.stack([t[0::2, :2], t[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
@@ -507,18 +507,23 @@ def _inner_side(cut, singular_vars, boundary, x, n, distance):
     return a, b, np.sign(x[a] - x[b])
 
 
-def _must_wrap_once(mesh, cut, singular_vertices, Q_edge):
-    """(nV,) bool inner regular vertices around which the map (f0, f1) must wrap exactly
-    once: all of them where the cut's transitions of (f0, f1) are rotations (angles add up
-    across the cut), otherwise those off the cut."""
+def _turning_angles(mesh, cut, singular_vertices, singular_indices, N, Q_edge):
+    """(nV,) float64 the angle the map (f0, f1) must turn by around every inner vertex
+    (2 pi, or 2 pi (1 - k / N) at a cone of index k / N), nan where it is not checked:
+    everywhere but off the cut unless the cut's transitions of (f0, f1) are rotations
+    (then the angles add up across the cut)."""
     check = ~mesh.is_boundary_vertex & mesh.is_referenced
-    check[np.asarray(singular_vertices, dtype=np.int64)] = False
     Q2 = Q_edge[:, :2, :2]
     rotations = (np.abs(Q_edge[:, :2, 2:]).max(initial=0) < 1e-12 and np.abs(Q_edge[:, 2:, :2]).max(initial=0) < 1e-12
                  and np.allclose(np.einsum("kij,kil->kjl", Q2, Q2), np.eye(2)))
-    if not rotations:
-        check &= np.bincount(cut.to_original, minlength=len(check)) == 1
-    return check
+    expected = np.where(check, 2 * np.pi, np.nan)
+    singular = np.asarray(singular_vertices, dtype=np.int64)
+    if rotations:
+        expected[singular] = 2 * np.pi * (1 - np.asarray(singular_indices, dtype=np.float64) / N)
+    else:
+        expected[singular] = np.nan
+        expected[np.bincount(cut.to_original, minlength=len(expected)) != 1] = np.nan
+    return expected
 
 
 def _nearby_singular_pairs(cut, singular_vertices, distance, n):

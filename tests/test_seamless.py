@@ -165,7 +165,9 @@ def test_flipped_faces_are_counted():
     assert result.flipped == count_folded(result) == 0
     torus = core.principal_matching(load_field("torus.rawfield"))
     folded = core.seamless_integration(torus, scale=15 / torus.bundle.mesh.bounding_box_diagonal)
-    assert folded.flipped == count_folded(folded) > 0
+    # and the faces around cones whose fans turn by the wrong angle (a -1/4 cone that
+    # turns by pi / 2 instead of 5 pi / 2), where some faces fold too
+    assert folded.flipped > count_folded(folded) > 0
 
 
 def uv_orientation(result):
@@ -220,6 +222,13 @@ def test_a_fan_that_wraps_twice_is_a_branch_point():
         det = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
         assert np.all(det > 0)  # no face folds either way
         assert core.injectivity.branch_vertices(F, values, check)[0] == expected
+    # a -1/4 cone's faces must turn by 5 pi / 2: by pi / 2 (all counter-clockwise) is wrong
+    cone = np.r_[2.5 * np.pi, np.full(8, np.nan)]
+    for total, expected in ((2.5 * np.pi, False), (0.5 * np.pi, True)):
+        angle = total * np.arange(9) / 8
+        ring = np.c_[np.cos(angle), np.sin(angle)]
+        corners = np.stack([np.zeros((8, 2)), ring[:-1], ring[1:]], axis=1)
+        assert core.injectivity.branch_vertices(F, corners, cone)[0] == expected
 
 
 def test_injectivity_leaves_fold_free_maps_alone():
