@@ -79,13 +79,7 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         own_points = V
     d_to_ref = ref_tree.query(np.vstack([own_points, V]))[0].max()
     d_from_ref = cKDTree(np.vstack([own_points, V])).query(ref_points)[0].max()
-    # flipped: polygon normal against the reference normals where its corners lie (the
-    # centroid of a polygon bent over a thin ridge can lie nearer the far side)
-    normals = np.array([np.sum(np.cross(V[f] - V[f].mean(0), np.roll(V[f], -1, 0) - V[f].mean(0)), axis=0)
-                        for f in faces]).reshape(-1, 3)
-    vertex_normal = reference.face_normals[_closest_faces(reference, V)]
-    corner_normals = np.array([vertex_normal[f].sum(axis=0) for f in faces]).reshape(-1, 3)
-    flipped = int(np.sum(np.einsum("ij,ij->i", normals, corner_normals) < 0))
+    flipped = int(flipped_polygons(V, faces, reference).sum())
     return MeshQuality(
         n_faces=len(faces), quad_fraction=float(np.mean(degrees == 4)) if len(faces) else 0.0,
         irregular_vertices=irregular, mean_angle_deviation=mean_dev, max_angle_deviation=max_dev,
@@ -95,6 +89,41 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         flipped_faces=flipped, manifold=manifold, euler_characteristic=int(chi), genus=int(genus),
         boundary_loops=int(loops),
     )
+
+
+def flipped_polygons(V, faces, reference):
+    """(k,) bool polygons whose normal points against the reference (a TriMesh) where
+    their corners lie: against the sum of the normals of the faces closest to the corners
+    (the centroid of a polygon bent over a thin ridge can lie nearer the far side)."""
+    V = np.asarray(V, dtype=np.float64)
+    normals = np.array([np.sum(np.cross(V[f] - V[f].mean(0), np.roll(V[f], -1, 0) - V[f].mean(0)), axis=0)
+                        for f in faces]).reshape(-1, 3)
+    vertex_normal = reference.face_normals[_closest_faces(reference, V)]
+    corner_normals = np.array([vertex_normal[f].sum(axis=0) for f in faces]).reshape(-1, 3)
+    return np.einsum("ij,ij->i", normals, corner_normals) < 0
+
+
+def closest_points(mesh, points, candidates=16):
+    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3) (see
+    :func:`_closest_faces` for the candidates searched)."""
+    points = np.asarray(points, dtype=np.float64)
+    f = _closest_faces(mesh, points, candidates)
+    a, b, c = (mesh.V[mesh.F[f, k]] for k in range(3))
+    n = mesh.face_normals[f]
+    foot = points - np.einsum("ij,ij->i", points - a, n)[:, None] * n
+    inside = np.ones(len(points), dtype=bool)
+    for u, v in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("ij,ij->i", np.cross(v - u, foot - u), n) >= 0
+    best = foot.copy()
+    distance = np.where(inside, 0.0, np.inf)  # the foot is nearest when it lies inside
+    for u, v in ((a, b), (b, c), (c, a)):
+        e = v - u
+        t = np.clip(np.einsum("ij,ij->i", points - u, e) / np.maximum(np.einsum("ij,ij->i", e, e), 1e-300), 0, 1)
+        on_edge = u + t[:, None] * e
+        d = np.linalg.norm(points - on_edge, axis=1)
+        better = ~inside & (d < distance)
+        best[better], distance[better] = on_edge[better], d[better]
+    return best
 
 
 def _closest_faces(mesh, points, candidates=16):

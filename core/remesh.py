@@ -12,6 +12,7 @@ from .errors import DirectionalError, FieldError
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .power_field import power_field
+from .quality import closest_points, flipped_polygons
 from .seamless import seamless_integration
 from .symmetry import mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle
@@ -82,6 +83,33 @@ def _on_boundary(mesh, polygons):
     for k in range(3):
         on |= (bary[:, k] == 0) & mesh.is_boundary_edge[mesh.FE[face, (k + 1) % 3]]
     return on
+
+
+def _unbend(mesh, V, faces, rounds=3, step=0.25):
+    """(n, 3) float64 vertices with the polygons bent over a spike straightened: the
+    vertices of polygons whose normal points against the input's at their corners move a
+    quarter of the way to the centroid of their neighbours and back onto the input
+    surface, up to ``rounds`` times. Boundary vertices stay."""
+    if not len(faces):
+        return V
+    ends = np.concatenate([np.c_[f, np.roll(f, -1)] for f in faces])
+    edges, uses = np.unique(np.sort(ends, axis=1), axis=0, return_counts=True)
+    on_boundary = np.zeros(len(V), dtype=bool)
+    on_boundary[edges[uses == 1].ravel()] = True
+    count = np.bincount(edges.ravel(), minlength=len(V))
+    V = np.array(V, dtype=np.float64)
+    for _ in range(rounds):
+        bad = flipped_polygons(V, faces, mesh)
+        if not bad.any():
+            break
+        moving = np.unique(np.concatenate([faces[i] for i in np.flatnonzero(bad)]))
+        moving = moving[~on_boundary[moving]]
+        total = np.zeros_like(V)
+        np.add.at(total, edges[:, 0], V[edges[:, 1]])
+        np.add.at(total, edges[:, 1], V[edges[:, 0]])
+        centroid = total[moving] / count[moving, None]
+        V[moving] = closest_points(mesh, V[moving] + step * (centroid - V[moving]))
+    return V
 
 
 def curvature_density(mesh, bundle, adaptive, smoothing=10):
@@ -223,6 +251,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     report(0.7, "meshing the isolines")
     polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
+    polygons = replace(polygons, V=_unbend(mesh, polygons.V, polygons.faces))
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

@@ -35,7 +35,7 @@ def test_pure_quad_remesh_of_the_decimated_knight():
     # its smoothest field has +2/4 and +3/4 cones on spiky vertices (split into their
     # neighbours), cones on all three corners of some triangles (rounded so that the
     # triangle keeps a positive area), and cones on adjacent vertices 2.8 grid spacings
-    # apart (kept off one grid point)
+    # apart (kept off one grid point); its spikes bend quads over them (straightened)
     mesh = load_mesh("decimated-knight.off")
     result = core.quad_remesh(mesh, 3000)
     assert result.pure_quad, result.message
@@ -44,9 +44,17 @@ def test_pure_quad_remesh_of_the_decimated_knight():
     assert quality.manifold and quality.boundary_loops == 0
     assert quality.euler_characteristic == mesh.euler_characteristic
     assert quality.hausdorff_symmetric < 0.02
-    # one quad, bent over a spike, has its corners' input normals against it
-    assert quality.flipped_faces <= 1
+    # quads bent over a spike (their normal against the input's at their corners) are
+    # straightened
+    assert quality.flipped_faces == 0
     assert quality.irregular_vertices < 136  # QuadriFlow's, same target
+
+
+def test_closest_points_on_a_triangle():
+    mesh = core.TriMesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.5]]), np.array([[0, 1, 2], [1, 3, 2]]))
+    points = np.array([[0.2, 0.2, 0.3], [0.5, -1.0, 0.1], [-1.0, -1.0, 0.0]])
+    np.testing.assert_allclose(core.quality.closest_points(mesh, points),
+                               [[0.2, 0.2, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.0]], atol=1e-12)
 
 
 def test_two_triangles_around_a_half_cone_become_one_quad():
