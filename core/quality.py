@@ -96,11 +96,17 @@ def flipped_polygons(V, faces, reference):
     their corners lie: against the sum of the normals of the faces closest to the corners
     (the centroid of a polygon bent over a thin ridge can lie nearer the far side)."""
     V = np.asarray(V, dtype=np.float64)
-    normals = np.array([np.sum(np.cross(V[f] - V[f].mean(0), np.roll(V[f], -1, 0) - V[f].mean(0)), axis=0)
-                        for f in faces]).reshape(-1, 3)
     vertex_normal = reference.face_normals[_closest_faces(reference, V)]
-    corner_normals = np.array([vertex_normal[f].sum(axis=0) for f in faces]).reshape(-1, 3)
-    return np.einsum("ij,ij->i", normals, corner_normals) < 0
+    degrees = np.array([len(f) for f in faces], dtype=np.int64)
+    flipped = np.zeros(len(faces), dtype=bool)
+    for d in np.unique(degrees):
+        which = np.flatnonzero(degrees == d)
+        corners = np.array([faces[i] for i in which], dtype=np.int64).reshape(-1, d)
+        P = V[corners]
+        centered = P - P.mean(axis=1, keepdims=True)
+        normal = np.cross(centered, np.roll(centered, -1, axis=1)).sum(axis=1)
+        flipped[which] = np.einsum("ij,ij->i", normal, vertex_normal[corners].sum(axis=1)) < 0
+    return flipped
 
 
 def closest_points(mesh, points, candidates=16):
