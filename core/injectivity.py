@@ -62,14 +62,21 @@ def branch_vertices(F, values, check):
     """
     check = np.asarray(check)
     expected = np.where(check, 2 * np.pi, np.nan) if check.dtype == bool else check.astype(np.float64)
+    total = angle_sums(F, values, len(expected))
+    with np.errstate(invalid="ignore"):
+        return np.abs(total - expected) > np.pi  # False where unchecked (nan)
+
+
+def angle_sums(F, values, n_vertices):
+    """(n_vertices,) float64 the sum of the (unsigned) corner angles of the map around
+    every vertex: F (nF, 3) int64 the vertex of every corner, values (nF, 3, 2) the map
+    at the corners."""
     angles = np.empty(F.shape)
     for k in range(3):
         u = values[:, (k + 1) % 3] - values[:, k]
         v = values[:, (k + 2) % 3] - values[:, k]
         angles[:, k] = np.arctan2(np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]), np.einsum("fi,fi->f", u, v))
-    total = np.bincount(F.ravel(), angles.ravel(), minlength=len(expected))
-    with np.errstate(invalid="ignore"):
-        return np.abs(total - expected) > np.pi  # False where unchecked (nan)
+    return np.bincount(F.ravel(), angles.ravel(), minlength=n_vertices)
 
 
 def not_injective(gx, gy, values, winding=None, reference=None):

@@ -19,6 +19,7 @@ from math import gcd
 import numpy as np
 
 from .errors import FieldError
+from .injectivity import angle_sums
 
 
 @dataclass(frozen=True, eq=False)
@@ -398,12 +399,7 @@ def _parameter_corners(integration, mesh):
     values = integration.functions
     if values.shape[1] < 2:
         return np.zeros(0, dtype=np.int64)
-    uv = values[integration.cut.F][:, :, :2]  # (nF, 3, 2)
-    angle = np.zeros(mesh.n_vertices)
-    for k in range(3):
-        a, b = uv[:, (k + 1) % 3] - uv[:, k], uv[:, (k + 2) % 3] - uv[:, k]
-        cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-        np.add.at(angle, mesh.F[:, k], np.abs(np.arctan2(cross, np.einsum("ij,ij->i", a, b))))
+    angle = angle_sums(mesh.F, values[integration.cut.F][:, :, :2], mesh.n_vertices)
     return np.flatnonzero(mesh.is_boundary_vertex & (angle < 0.75 * np.pi))
 
 

@@ -110,34 +110,23 @@ def flipped_polygons(V, faces, reference):
 
 
 def closest_points(mesh, points, candidates=16):
-    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3) (see
-    :func:`_closest_faces` for the candidates searched)."""
-    points = np.asarray(points, dtype=np.float64)
-    f = _closest_faces(mesh, points, candidates)
-    a, b, c = (mesh.V[mesh.F[f, k]] for k in range(3))
-    n = mesh.face_normals[f]
-    foot = points - np.einsum("ij,ij->i", points - a, n)[:, None] * n
-    inside = np.ones(len(points), dtype=bool)
-    for u, v in ((a, b), (b, c), (c, a)):
-        inside &= np.einsum("ij,ij->i", np.cross(v - u, foot - u), n) >= 0
-    best = foot.copy()
-    distance = np.where(inside, 0.0, np.inf)  # the foot is nearest when it lies inside
-    for u, v in ((a, b), (b, c), (c, a)):
-        e = v - u
-        t = np.clip(np.einsum("ij,ij->i", points - u, e) / np.maximum(np.einsum("ij,ij->i", e, e), 1e-300), 0, 1)
-        on_edge = u + t[:, None] * e
-        d = np.linalg.norm(points - on_edge, axis=1)
-        better = ~inside & (d < distance)
-        best[better], distance[better] = on_edge[better], d[better]
-    return best
+    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3) (among the
+    faces :func:`_closest_faces` searches)."""
+    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates)[1]
 
 
 def _closest_faces(mesh, points, candidates=16):
     """(k,) int64 the face of a TriMesh nearest to every point (k, 3), among the faces
     with the ``candidates`` nearest barycenters (a nearest barycenter alone can lie across
     a thin part of a coarse mesh)."""
+    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates)[0]
+
+
+def _closest(mesh, points, candidates):
+    """((k,) int64 faces, (k, 3) float64 points): the nearest point of a TriMesh to every
+    point, searched on the faces with the ``candidates`` nearest barycenters."""
     if len(points) == 0:
-        return np.zeros(0, dtype=np.int64)
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     k = min(candidates, mesh.n_faces)
     _, near = cKDTree(mesh.barycenters).query(points, k=k)
     near = near.reshape(len(points), k)
@@ -147,14 +136,19 @@ def _closest_faces(mesh, points, candidates=16):
     n = np.cross(b - a, c - a)
     n2 = np.maximum(np.einsum("ijk,ijk->ij", n, n), 1e-300)
     height = np.einsum("ijk,ijk->ij", p - a, n)
-    foot = p - (height / n2)[:, :, None] * n
+    best = p - (height / n2)[:, :, None] * n  # the foot on the plane: nearest when inside
     inside = np.ones(near.shape, dtype=bool)
     for u, v in ((a, b), (b, c), (c, a)):
-        inside &= np.einsum("ijk,ijk->ij", np.cross(v - u, foot - u), n) >= 0
+        inside &= np.einsum("ijk,ijk->ij", np.cross(v - u, best - u), n) >= 0
     distance = np.where(inside, np.abs(height) / np.sqrt(n2), np.inf)
     for u, v in ((a, b), (b, c), (c, a)):
         e = v - u
         t = np.clip(np.einsum("ijk,ijk->ij", p - u, e) / np.maximum(np.einsum("ijk,ijk->ij", e, e), 1e-300), 0, 1)
-        distance = np.minimum(distance, np.linalg.norm(p - (u + t[:, :, None] * e), axis=2))
-    return near[np.arange(len(points)), np.argmin(distance, axis=1)]
+        on_edge = u + t[:, :, None] * e
+        d = np.linalg.norm(p - on_edge, axis=2)
+        better = d < distance
+        best[better], distance[better] = on_edge[better], d[better]
+    rows = np.arange(len(points))
+    nearest = np.argmin(distance, axis=1)
+    return near[rows, nearest], best[rows, nearest]
 

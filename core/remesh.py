@@ -251,7 +251,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     report(0.7, "meshing the isolines")
     polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
-    polygons = replace(polygons, V=_unbend(mesh, polygons.V, polygons.faces))
+    V = _unbend(mesh, polygons.V, polygons.faces)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0
@@ -268,4 +268,4 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
                    + ".")
     if integration.flipped:
         message += f" The parameterization folds over {integration.flipped} triangles."
-    return QuadRemesh(polygons.V, polygons.faces, pure_quad, message, int(len(field.sing_indices)), times)
+    return QuadRemesh(V, polygons.faces, pure_quad, message, int(len(field.sing_indices)), times)

@@ -237,8 +237,9 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
                 keep = ~np.isin(fixed_cols, released)
                 fixed_cols[:] = np.asarray(fixed_cols, dtype=np.int64)[keep].tolist()
                 fixed_vals[:] = np.asarray(fixed_vals)[keep].tolist()
-                for fc, fv in zip(fixed_cols, fixed_vals) if lattice is not None else ():
-                    lattice.fix(fc, fv)  # (without a lattice for the rest, rounding goes on as without one)
+                if lattice is not None:  # else rounding goes on as without a lattice
+                    for fc, fv in zip(fixed_cols, fixed_vals):
+                        lattice.fix(fc, fv)
                 gone = np.isin(candidates, released)
                 skip |= gone
                 unroundable.extend(candidates[gone].tolist())
@@ -387,9 +388,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     for w in first:
         for i in range(n):
             rows.append([r]); cols.append([w * n + i]); vals.append([1.0]); r += 1
+    gradients = interleaved @ U_pinv.T  # (2 nF, n) target gradients of the independent functions
     boundary = np.zeros((0, 3), dtype=np.int64)
     if boundary_isolines and integral:
-        boundary = _boundary_isolines(mesh, bundle, cut, interleaved @ U_pinv.T)
+        boundary = _boundary_isolines(mesh, bundle, cut, gradients)
         q = len(boundary)
         rows += [r + np.arange(q), r + np.arange(q)]
         cols += [boundary[:, 0] * n + boundary[:, 2], boundary[:, 1] * n + boundary[:, 2]]
@@ -449,8 +451,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         gx, gy = face_gradients(G, cut.F)
         winding = (mesh.F, _turning_angles(mesh, cut, matched.sing_local_cycles, matched.sing_indices, N, Q_edge))
     if injective:
-        t = interleaved @ U_pinv.T  # target gradients of the independent functions
-        target = np.stack([t[0::2, :2], t[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
+        target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
         keep_fixed = np.r_[np.asarray(fixed, dtype=np.int64), n_f_vars + np.arange(k_cut * n)]
         x, _ = untangle(A_full, b_full, base_C, x, keep_fixed, cut.F, n, gx, gy, target,
                         bundle.masses, winding, progress=progress)
