@@ -151,7 +151,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         where following them would cost singularities; exactly with a ``symmetry`` plane),
         along the chains' smoothed direction (None: none).
     align_boundary : bool
-        Follow the boundary exactly.
+        Follow the boundary exactly, with it on integer isolines (the polygons along it
+        become quads; see ``seamless_integration(boundary_isolines=True)``).
     curvature_weight : float
         Soft alignment to principal curvature directions (0: off).
     feature_edges : (nE,) bool, optional

@@ -672,7 +672,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
                                subtype='ANGLE', default=math.radians(40), min=0.0, max=math.pi)
     use_sharp: BoolProperty(name="Follow Sharp Features", description="Follow sharp edges (by angle and marked)",
                             default=True)
-    align_boundary: BoolProperty(name="Follow Boundaries", description="Follow the mesh boundary", default=True)
+    align_boundary: BoolProperty(name="Follow Boundaries", description="Follow the mesh boundary, with it on grid lines so that quads reach it", default=True)
     curvature_weight: FloatProperty(name="Curvature", description="Soft alignment to principal curvature (0: off)",
                                     default=0.0, min=0.0, max=100.0)
     use_modifiers: BoolProperty(name="Apply Modifiers", description="Remesh the mesh with its modifiers applied",
