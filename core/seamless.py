@@ -19,12 +19,15 @@ from scipy.spatial import cKDTree
 
 from .combing import combing, cut_mesh_with_singularities
 from .errors import FieldError, UnsupportedError
-from .injectivity import face_gradients, not_injective, untangle
+from .injectivity import branch_vertices, face_gradients, not_injective, untangle
 from .linear_solvers import ConstrainedSolver
 from .seam_lattice import seam_lattice
 from .matching import principal_matching
 from .tangent_bundle import FaceTangentBundle
 from .trimesh import TriMesh
+
+_STIFF_RADIUS = 0.5  # grid spacings around a cone whose fan turns wrongly after rounding
+_STIFFNESS = 100.0  # their weight in the fitting energy, against 1 elsewhere
 
 
 def sign_symmetry(N):
@@ -280,8 +283,12 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     injective : bool
         Make the map (f0, f1) locally injective: where it folds, move the function values
         (translations, rounded values and seam conditions kept exactly) until every face
-        turns counter-clockwise (:func:`untangle`). ``flipped`` in the result counts the
-        faces where that could not be done (0 on success). Needs n >= 2 functions.
+        turns counter-clockwise (:func:`untangle`). Before that, the faces within half a
+        grid spacing of a cone whose fan turns by the wrong angle after rounding are made
+        100 times stiffer and the map is solved again with the same integers: the cone
+        then moves a disc instead of stretching a fan that is small on a fine mesh.
+        ``flipped`` in the result counts the faces where that could not be done (0 on
+        success). Needs n >= 2 functions.
     boundary_isolines : bool
         Put the boundary on integer isolines (with ``integral``): along every boundary
         edge within 30 degrees of the field, the function whose gradient is most nearly
@@ -337,13 +344,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             raise FieldError(f"The density needs one positive value per face ({nF}).")
         target = target * density[:, None]
     G = cut_bundle.gradient_matrix()
-    mass2 = np.repeat(bundle.masses, 2)
     interleaved = np.empty((2 * nF, N))
     interleaved[0::2], interleaved[1::2] = target.real, target.imag
-
-    L = (G.T @ sp.diags(mass2) @ G).tocsr()
-    A = sp.kron(L, U.T @ U, format="csr")
-    b = ((G.T @ (mass2[:, None] * interleaved)) @ U).ravel()
 
     # seam constraints along every inner cut edge
     edge_to_adj = np.full(mesh.n_edges, -1, dtype=np.int64)
@@ -398,9 +400,17 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         vals += [np.ones(q), -np.ones(q)]
         r += q
     base_C = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_vars))
-    A_full = sp.bmat([[A, None], [None, sp.csr_matrix((k_cut * n, k_cut * n))]], format="csr")
-    b_full = np.r_[b, np.zeros(k_cut * n)]
-    reg = 1e-10 * max(abs(A.diagonal()).max(), 1.0)
+
+    def fitting(masses):
+        """The fitting energy x^T A x / 2 - b^T x over all variables, with its regularizer."""
+        mass2 = np.repeat(masses, 2)
+        A = sp.kron((G.T @ sp.diags(mass2) @ G).tocsr(), U.T @ U, format="csr")
+        b = ((G.T @ (mass2[:, None] * interleaved)) @ U).ravel()
+        A_full = sp.bmat([[A, None], [None, sp.csr_matrix((k_cut * n, k_cut * n))]], format="csr")
+        return A_full, np.r_[b, np.zeros(k_cut * n)], 1e-10 * max(abs(A.diagonal()).max(), 1.0)
+
+    fit_masses = bundle.masses
+    A_full, b_full, reg = fitting(fit_masses)
 
     system = ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
     x = system.solve()
@@ -450,15 +460,32 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     if n >= 2:
         gx, gy = face_gradients(G, cut.F)
         winding = (mesh.F, _turning_angles(mesh, cut, matched.sing_local_cycles, matched.sing_indices, N, Q_edge))
+        if integral and round_singularities and injective:
+            values = x[:n_f_vars].reshape(nVc, n)[cut.F][:, :, :2]
+            wrong = np.flatnonzero(branch_vertices(winding[0], values, winding[1]))
+            wrong = wrong[np.isin(wrong, matched.sing_local_cycles)]
+            if len(wrong):
+                # A cone's rounded value pulls its fan alone on a fine mesh (a point costs
+                # little), which then turns by the wrong angle; moving a disc with it
+                # costs more but keeps the fan's shape.
+                distance = cKDTree(mesh.V[wrong]).query(mesh.barycenters)[0]
+                fit_masses = bundle.masses * np.where(distance < _STIFF_RADIUS / scale, _STIFFNESS, 1.0)
+                A_full, b_full, reg = fitting(fit_masses)
+                system = ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
+                # every rounded value stays (some were only implied by the others)
+                held = np.unique(np.concatenate(stages))
+                held = held[(np.abs(x[held] - np.rint(x[held])) < 1e-9) & ~np.isin(held, unroundable)]
+                x = system.solve(held, np.rint(x[held]))
+                solves += 1
     if injective:
         target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
         keep_fixed = np.r_[np.asarray(fixed, dtype=np.int64), n_f_vars + np.arange(k_cut * n)]
         x, _ = untangle(A_full, b_full, base_C, x, keep_fixed, cut.F, n, gx, gy, target,
-                        bundle.masses, winding, progress=progress)
+                        fit_masses, winding, progress=progress)
     f = x[:n_f_vars].reshape(nVc, n)
     tau = x[n_f_vars:].reshape(k_cut, n)
     residual = G @ (f @ U.T) - interleaved
-    energy = float(np.sum(mass2[:, None] * residual ** 2))
+    energy = float(np.sum(np.repeat(bundle.masses, 2)[:, None] * residual ** 2))
     singular_values = x[singular_vars]
     off_grid = singular_vars[np.abs(singular_values - np.rint(singular_values)) > 1e-9]
     unrounded = len(np.unique(cut.to_original[off_grid // n]))
