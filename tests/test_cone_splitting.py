@@ -55,7 +55,7 @@ def test_splitting_needs_a_matched_field():
 
 def test_close_opposite_cones_cancel():
     field = _smooth_field("decimated-knight.off")
-    bundle, mesh = field.bundle, field.bundle.mesh
+    mesh = field.bundle.mesh
     reach = 0.05 * mesh.bounding_box_diagonal
 
     def close_opposite_pairs(f):
