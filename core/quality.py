@@ -34,8 +34,10 @@ class MeshQuality:
 def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     """Measure a polygon mesh against a reference TriMesh.
 
-    V : (n, 3) float; faces : list of index arrays. Hausdorff distances are estimated on
-    ``samples`` area-uniform points of each surface (nearest-sample distances).
+    V : (n, 3) float; faces : list of index arrays. Hausdorff distances are the largest
+    distances from ``samples`` area-uniform points of each surface (and the polygon mesh's
+    vertices) to the nearest point of the other surface (to its nearest vertex or sample
+    when the polygon mesh is not manifold).
     """
     V = np.asarray(V, dtype=np.float64)
     faces = [np.asarray(f, dtype=np.int64) for f in faces]
@@ -72,13 +74,12 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         mean_dev = max_dev = min_j = mean_j = float("nan")
     diagonal = reference.bounding_box_diagonal
     _, ref_points = sample_uniform(reference, samples, seed)
-    ref_tree = cKDTree(ref_points)
+    own_points = np.vstack([sample_uniform(tri, samples, seed + 1)[1], V]) if tri is not None else V
+    d_to_ref = np.linalg.norm(own_points - closest_points(reference, own_points), axis=1).max()
     if tri is not None:
-        _, own_points = sample_uniform(tri, samples, seed + 1)
+        d_from_ref = np.linalg.norm(ref_points - closest_points(tri, ref_points), axis=1).max()
     else:
-        own_points = V
-    d_to_ref = ref_tree.query(np.vstack([own_points, V]))[0].max()
-    d_from_ref = cKDTree(np.vstack([own_points, V])).query(ref_points)[0].max()
+        d_from_ref = cKDTree(own_points).query(ref_points)[0].max()
     flipped = int(flipped_polygons(V, faces, reference).sum())
     return MeshQuality(
         n_faces=len(faces), quad_fraction=float(np.mean(degrees == 4)) if len(faces) else 0.0,
@@ -122,9 +123,15 @@ def _closest_faces(mesh, points, candidates=16):
     return _closest(mesh, np.asarray(points, dtype=np.float64), candidates)[0]
 
 
+_CHUNK = 8192  # points per batch of the closest-point search (its arrays grow as 150 floats a point)
+
+
 def _closest(mesh, points, candidates):
     """((k,) int64 faces, (k, 3) float64 points): the nearest point of a TriMesh to every
     point, searched on the faces with the ``candidates`` nearest barycenters."""
+    if len(points) > _CHUNK:
+        parts = [_closest(mesh, points[i:i + _CHUNK], candidates) for i in range(0, len(points), _CHUNK)]
+        return np.concatenate([f for f, _ in parts]), np.concatenate([q for _, q in parts])
     if len(points) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     k = min(candidates, mesh.n_faces)

@@ -86,8 +86,24 @@ def test_quality_of_a_perfect_grid():
     q = core.mesh_quality(V, quads, ref, samples=5000)
     assert q.quad_fraction == 1 and q.irregular_vertices == 0
     assert q.mean_angle_deviation < 1e-9 and q.min_scaled_jacobian > 1 - 1e-12
-    assert q.hausdorff_symmetric < 0.02 and q.flipped_faces == 0 and q.manifold
+    assert q.hausdorff_symmetric < 1e-12 and q.flipped_faces == 0 and q.manifold
     assert q.euler_characteristic == 1 and q.boundary_loops == 1
+
+
+def test_hausdorff_distances_are_point_to_surface():
+    # the unit square against a copy lifted by h, and against its left half
+    square = core.TriMesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float), np.array([[0, 1, 2], [0, 2, 3]]))
+    diagonal = np.sqrt(2)
+    h = 0.003
+    lifted = square.V + [0, 0, h]
+    q = core.mesh_quality(lifted, [np.arange(4)], square, samples=2000)
+    # nearest-sample distances would be off by about the samples' spacing (0.02 here)
+    assert abs(q.hausdorff_to_reference - h / diagonal) < 1e-12
+    assert abs(q.hausdorff_symmetric - h / diagonal) < 1e-12
+    half = np.array([[0, 0, 0], [0.5, 0, 0], [0.5, 1, 0], [0, 1, 0]], float)
+    q = core.mesh_quality(half, [np.arange(4)], square, samples=2000)
+    assert q.hausdorff_to_reference < 1e-12
+    assert 0.49 / diagonal < q.hausdorff_symmetric <= 0.5 / diagonal + 1e-12
 
 
 def _quad_centres_and_areas(result):
