@@ -4,6 +4,7 @@ from dataclasses import dataclass, replace
 import time
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .alignment import edge_constraints, sharp_edges
 from .cone_splitting import split_cones
@@ -23,6 +24,9 @@ _FEATURE_SMOOTHING = 2  # rounds of averaging along detected sharp features (roc
 _FEATURE_WEIGHT = 1.0  # soft alignment to detected sharp features, against the field's smoothness
 _CANCEL = 0.5  # grid spacings
 _FIRM = 1e3  # alignment weight that stands for "exactly" among soft ones
+_HOLD_NEAR_SHARP = 0.25  # grid spacings: squaring leaves vertices this near sharp edges alone
+_TIP_DEFECT = 0.5  # radians of angle defect within a grid spacing that make a tip squaring keeps
+_MAX_TURN = np.radians(20)  # across one edge, beyond which soft feature alignment is dropped
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,17 +89,24 @@ def _on_boundary(mesh, polygons):
     return on
 
 
-def _unbend(mesh, V, faces, rounds=3, step=0.25):
+def _polygon_edges(n_vertices, faces):
+    """((k, 2) int64 the undirected edges of polygons, (n_vertices,) bool the vertices on
+    edges that only one polygon uses)."""
+    ends = np.concatenate([np.c_[f, np.roll(f, -1)] for f in faces]) if len(faces) else np.zeros((0, 2), np.int64)
+    edges, uses = np.unique(np.sort(ends, axis=1), axis=0, return_counts=True)
+    on_boundary = np.zeros(n_vertices, dtype=bool)
+    on_boundary[edges[uses == 1].ravel()] = True
+    return edges, on_boundary
+
+
+def _unbend(mesh, V, faces, rounds=8, step=0.25):
     """(n, 3) float64 vertices with the polygons bent over a spike straightened: the
     vertices of polygons whose normal points against the input's at their corners move a
     quarter of the way to the centroid of their neighbours and back onto the input
     surface, up to ``rounds`` times. Boundary vertices stay."""
     if not len(faces):
         return V
-    ends = np.concatenate([np.c_[f, np.roll(f, -1)] for f in faces])
-    edges, uses = np.unique(np.sort(ends, axis=1), axis=0, return_counts=True)
-    on_boundary = np.zeros(len(V), dtype=bool)
-    on_boundary[edges[uses == 1].ravel()] = True
+    edges, on_boundary = _polygon_edges(len(V), faces)
     count = np.bincount(edges.ravel(), minlength=len(V))
     V = np.array(V, dtype=np.float64)
     for _ in range(rounds):
@@ -110,6 +121,56 @@ def _unbend(mesh, V, faces, rounds=3, step=0.25):
         centroid = total[moving] / count[moving, None]
         V[moving] = closest_points(mesh, V[moving] + step * (centroid - V[moving]))
     return V
+
+
+def _square_up(mesh, V, faces, held, rounds=3, step=0.5):
+    """(n, 3) float64 vertices moved towards right-angled quads: every quad corner aims at
+    the nearest point, in the quad's plane, of the circle over the diagonal between its
+    neighbours (where its angle is right, Thales), each vertex goes ``step`` of the way to
+    the mean of its corners' aims and back onto the input surface, ``rounds`` times.
+    ``held`` (n,) bool vertices stay."""
+    quads = np.array([f for f in faces if len(f) == 4], dtype=np.int64).reshape(-1, 4)
+    V = np.array(V, dtype=np.float64)
+    if not len(quads):
+        return V
+    count = np.bincount(quads.ravel(), minlength=len(V))
+    moving = (count > 0) & ~held
+    for _ in range(rounds):
+        P = V[quads]
+        normal = np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1])
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+        aim = np.zeros_like(V)
+        for i in range(4):
+            a, c = P[:, (i - 1) % 4], P[:, (i + 1) % 4]
+            middle = (a + c) / 2
+            out = P[:, i] - middle
+            out -= np.einsum("ij,ij->i", out, normal)[:, None] * normal
+            length = np.linalg.norm(out, axis=1, keepdims=True)
+            radius = np.linalg.norm(c - a, axis=1, keepdims=True) / 2
+            np.add.at(aim, quads[:, i], np.where(length > 0, middle + out * radius / np.maximum(length, 1e-300), P[:, i]))
+        target = aim[moving] / count[moving, None]
+        V[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]))
+    return V
+
+
+def _held_vertices(mesh, V, faces, sharp, reach, tip_reach):
+    """(n,) bool output vertices that squaring must not move: on the output's boundary,
+    within ``reach`` of a crease (``sharp`` (nE,) bool input edges), or where the input's
+    inner vertices within ``tip_reach`` hold more than 0.5 rad of angle defect together
+    (a tip or a saddle curved tightly against the grid)."""
+    held = _polygon_edges(len(V), faces)[1]
+    inner = np.flatnonzero(~mesh.is_boundary_vertex)
+    pairs = cKDTree(V).sparse_distance_matrix(cKDTree(mesh.V[inner]), tip_reach, output_type="coo_matrix")
+    curvature = np.bincount(pairs.row, mesh.angle_defects[inner[pairs.col]], minlength=len(V))
+    held |= np.abs(curvature) > _TIP_DEFECT
+    if sharp.any():
+        a, b = mesh.V[mesh.EV[sharp, 0]], mesh.V[mesh.EV[sharp, 1]]
+        samples = np.ceil(np.linalg.norm(b - a, axis=1) / (0.2 * reach)).astype(np.int64) + 1
+        first = np.repeat(np.cumsum(samples) - samples, samples)
+        t = (np.arange(samples.sum()) - first) / np.repeat(samples - 1, samples)
+        points = np.repeat(a, samples, axis=0) * (1 - t[:, None]) + np.repeat(b, samples, axis=0) * t[:, None]
+        held |= cKDTree(points).query(V)[0] < reach
+    return held
 
 
 def curvature_density(mesh, bundle, adaptive, smoothing=10):
@@ -141,6 +202,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
                 injective=True, progress=None):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
+
+    A 4-field is designed and its cones split, integrated seamlessly with the cones on
+    grid points and meshed along the integer isolines. The quads are then squared up on
+    the surface (vertices on the boundary and near creases and tips stay) and those bent
+    over spikes straightened.
 
     Parameters
     ----------
@@ -219,6 +285,16 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         field = power_field(bundle, 4, faces, directions, hard=False, weights=weights)
     elif firm < len(f_e):
         field = power_field(bundle, 4, f_e, bundle.to_intrinsic(f_e, d_e), hard=False, weights=strength)
+        # Where soft features disagree (creases meeting at a corner) the field may turn by
+        # tens of degrees across one edge, which quads cannot follow: the map collapses
+        # there. The faces around such edges are left free.
+        soft = np.arange(len(f_e)) >= firm
+        turning = np.abs(principal_matching(field.to_raw()).effort) / 4 > _MAX_TURN
+        free = soft & np.isin(f_e, bundle.adjacency[turning].ravel())
+        if free.any():
+            keep = ~free
+            field = power_field(bundle, 4, f_e[keep], bundle.to_intrinsic(f_e[keep], d_e[keep]), hard=False,
+                                weights=strength[keep])
     elif len(f_e):
         field = power_field(bundle, 4, f_e, d_e)
     else:
@@ -252,7 +328,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     report(0.7, "meshing the isolines")
     polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
-    V = _unbend(mesh, polygons.V, polygons.faces)
+    creases = exact & ~mesh.is_boundary_edge
+    if sharp_angle is not None:
+        creases |= sharp_edges(mesh, sharp_angle)
+    held = _held_vertices(mesh, polygons.V, polygons.faces, creases, _HOLD_NEAR_SHARP * spacing, spacing)
+    V = _unbend(mesh, _square_up(mesh, polygons.V, polygons.faces, held), polygons.faces)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

@@ -43,11 +43,38 @@ def test_pure_quad_remesh_of_the_decimated_knight():
     assert quality.quad_fraction == 1.0
     assert quality.manifold and quality.boundary_loops == 0
     assert quality.euler_characteristic == mesh.euler_characteristic
-    assert quality.hausdorff_symmetric < 0.02
+    assert quality.hausdorff_symmetric < 0.01
     # quads bent over a spike (their normal against the input's at their corners) are
     # straightened
     assert quality.flipped_faces == 0
     assert quality.irregular_vertices < 136  # QuadriFlow's, same target
+
+
+@pytest.mark.parametrize("name", ["bumpy.off", "decimated-knight.off", "rocker-arm1250.off", "spherers.obj",
+                                  "torus.obj"])
+def test_closed_meshes_remesh_to_pure_quads_within_one_percent(name):
+    mesh = load_mesh(name)
+    result = core.quad_remesh(mesh, 3000)
+    assert result.pure_quad, result.message
+    quality = core.mesh_quality(result.V, result.faces, mesh, samples=40_000)
+    assert quality.manifold and quality.euler_characteristic == mesh.euler_characteristic
+    assert quality.flipped_faces == 0
+    assert quality.hausdorff_symmetric < 0.01
+
+
+def test_the_field_turns_freely_where_creases_disagree(monkeypatch):
+    # at a corner of the rocker arm two creases pull the field 38 degrees apart across
+    # one edge next to a cone; followed there, the map collapses on a triangle and leaves
+    # a quad 2.4 grid spacings long
+    mesh = load_mesh("rocker-arm1250.off")
+
+    def distance():
+        result = core.quad_remesh(mesh, 3000)
+        return core.mesh_quality(result.V, result.faces, mesh, samples=40_000).hausdorff_symmetric
+
+    assert distance() < 0.01
+    monkeypatch.setattr(core.remesh, "_MAX_TURN", np.inf)
+    assert distance() > 0.012
 
 
 def test_closest_points_on_a_triangle():
@@ -206,3 +233,27 @@ def test_open_meshes_remesh_to_pure_quads_with_the_boundary_on_isolines(name, ta
     t = np.clip(np.einsum("ijk,ijk->ij", p - ends[None, :, 0], e) / np.einsum("ijk,ijk->ij", e, e), 0, 1)
     distance = np.linalg.norm(p - (ends[None, :, 0] + t[..., None] * e), axis=2).min(axis=1)
     assert distance.max() < 1e-9 * mesh.bounding_box_diagonal
+
+
+def test_squaring_straightens_corners_and_keeps_vertices_on_the_surface():
+    # a 10 x 10 grid of unit squares, its inner vertices jittered in its plane
+    n = 10
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
+    V = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    idx = lambda i, j: i * (n + 1) + j
+    quads = [np.array([idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)]) for i in range(n) for j in range(n)]
+    pm = core.PolygonMesh(V, quads)
+    plane = core.TriMesh(pm.V, pm.F)
+    inner = (x.ravel() % n > 0) & (y.ravel() % n > 0)
+    jittered = V.copy()
+    jittered[inner, :2] += np.random.default_rng(0).uniform(-0.25, 0.25, (inner.sum(), 2))
+    held = np.zeros(len(V), dtype=bool)
+    held[idx(3, 3)] = True
+    squared = core.remesh._square_up(plane, jittered, quads, held | ~inner)
+    before = core.mesh_quality(jittered, quads, plane, samples=1000).mean_angle_deviation
+    after = core.mesh_quality(squared, quads, plane, samples=1000).mean_angle_deviation
+    assert after < 0.5 * before
+    np.testing.assert_array_equal(squared[~inner], V[~inner])  # the boundary stays
+    np.testing.assert_array_equal(squared[idx(3, 3)], jittered[idx(3, 3)])
+    assert np.abs(squared[:, 2]).max() < 1e-12  # on the surface
+
