@@ -35,9 +35,9 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     """Measure a polygon mesh against a reference TriMesh.
 
     V : (n, 3) float; faces : list of index arrays. Hausdorff distances are the largest
-    distances from ``samples`` area-uniform points of each surface (and the polygon mesh's
-    vertices) to the nearest point of the other surface (to its nearest vertex or sample
-    when the polygon mesh is not manifold).
+    distances from ``samples`` area-uniform points of each surface and from its vertices
+    to the nearest point of the other surface (to its nearest vertex or sample when the
+    polygon mesh is not manifold).
     """
     V = np.asarray(V, dtype=np.float64)
     faces = [np.asarray(f, dtype=np.int64) for f in faces]
@@ -73,7 +73,8 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     else:
         mean_dev = max_dev = min_j = mean_j = float("nan")
     diagonal = reference.bounding_box_diagonal
-    _, ref_points = sample_uniform(reference, samples, seed)
+    # the reference's own vertices too: spike tips and corners are where it strays farthest
+    ref_points = np.vstack([sample_uniform(reference, samples, seed)[1], reference.V[reference.is_referenced]])
     own_points = np.vstack([sample_uniform(tri, samples, seed + 1)[1], V]) if tri is not None else V
     d_to_ref = np.linalg.norm(own_points - closest_points(reference, own_points), axis=1).max()
     if tri is not None:

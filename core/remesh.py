@@ -26,6 +26,8 @@ _CANCEL = 0.5  # grid spacings
 _FIRM = 1e3  # alignment weight that stands for "exactly" among soft ones
 _HOLD_NEAR_SHARP = 0.25  # grid spacings: squaring leaves vertices this near sharp edges alone
 _TIP_DEFECT = 0.5  # radians of angle defect within a grid spacing that make a tip squaring keeps
+_SNAP_DEFECT = 1.0  # radians: input vertices this sharp keep an output vertex on them
+_SNAP_REACH = 0.75  # grid spacings an output vertex may move to reach a tip
 _MAX_TURN = np.radians(20)  # across one edge, beyond which soft feature alignment is dropped
 
 
@@ -173,6 +175,25 @@ def _held_vertices(mesh, V, faces, sharp, reach, tip_reach):
     return held
 
 
+def _snap_to_tips(mesh, V, faces, reach):
+    """(n, 3) float64 vertices with spike tips kept: for every inner input vertex whose
+    angle defect exceeds 1 rad (sharpest first), the nearest inner output vertex within
+    ``reach`` not yet taken moves onto it (quads around a spike otherwise cut its tip)."""
+    V = np.array(V, dtype=np.float64)
+    tips = np.flatnonzero((mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex)
+    inner = np.flatnonzero(~_polygon_edges(len(V), faces)[1])
+    if not len(tips) or not len(inner):
+        return V
+    tips = tips[np.argsort(-mesh.angle_defects[tips], kind="stable")]
+    distance, nearest = cKDTree(V[inner]).query(mesh.V[tips])
+    taken = np.zeros(len(inner), dtype=bool)
+    for tip, d, k in zip(tips, distance, nearest):  # a few tips per mesh
+        if d < reach and not taken[k]:
+            taken[k] = True
+            V[inner[k]] = mesh.V[tip]
+    return V
+
+
 def curvature_density(mesh, bundle, adaptive, smoothing=10):
     """(nF,) float64 per-face density multiplier for adaptive quads.
 
@@ -204,9 +225,9 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     A 4-field is designed and its cones split, integrated seamlessly with the cones on
-    grid points and meshed along the integer isolines. The quads are then squared up on
-    the surface (vertices on the boundary and near creases and tips stay) and those bent
-    over spikes straightened.
+    grid points and meshed along the integer isolines. Then output vertices move onto the
+    input's spike tips near them, the quads are squared up on the surface (vertices on the
+    boundary and near creases and tips stay), and those bent over spikes straightened.
 
     Parameters
     ----------
@@ -331,8 +352,9 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     creases = exact & ~mesh.is_boundary_edge
     if sharp_angle is not None:
         creases |= sharp_edges(mesh, sharp_angle)
-    held = _held_vertices(mesh, polygons.V, polygons.faces, creases, _HOLD_NEAR_SHARP * spacing, spacing)
-    V = _unbend(mesh, _square_up(mesh, polygons.V, polygons.faces, held), polygons.faces)
+    V = _snap_to_tips(mesh, polygons.V, polygons.faces, _SNAP_REACH * spacing)
+    held = _held_vertices(mesh, V, polygons.faces, creases, _HOLD_NEAR_SHARP * spacing, spacing)
+    V = _unbend(mesh, _square_up(mesh, V, polygons.faces, held), polygons.faces)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

@@ -47,6 +47,10 @@ def test_pure_quad_remesh_of_the_decimated_knight():
     # quads bent over a spike (their normal against the input's at their corners) are
     # straightened
     assert quality.flipped_faces == 0
+    # and every spike tip (angle defect above 1 rad) carries an output vertex: most are
+    # cones on grid points, the other three get the nearest vertex moved onto them
+    tips = mesh.V[(mesh.angle_defects > 1.0) & ~mesh.is_boundary_vertex]
+    assert np.all(np.linalg.norm(tips[:, None] - result.V[None], axis=2).min(axis=1) < 1e-12)
     assert quality.irregular_vertices < 136  # QuadriFlow's, same target
 
 
