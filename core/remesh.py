@@ -178,7 +178,8 @@ def _held_vertices(mesh, V, faces, sharp, reach, tip_reach):
 def _snap_to_tips(mesh, V, faces, reach):
     """(n, 3) float64 vertices with spike tips kept: for every inner input vertex whose
     angle defect exceeds 1 rad (sharpest first), the nearest inner output vertex within
-    ``reach`` not yet taken moves onto it (quads around a spike otherwise cut its tip)."""
+    ``reach`` not yet taken moves onto it (quads around a spike otherwise cut its tip),
+    unless that turns a polygon over."""
     V = np.array(V, dtype=np.float64)
     tips = np.flatnonzero((mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex)
     inner = np.flatnonzero(~_polygon_edges(len(V), faces)[1])
@@ -187,11 +188,18 @@ def _snap_to_tips(mesh, V, faces, reach):
     tips = tips[np.argsort(-mesh.angle_defects[tips], kind="stable")]
     distance, nearest = cKDTree(V[inner]).query(mesh.V[tips])
     taken = np.zeros(len(inner), dtype=bool)
+    snapped = V.copy()
     for tip, d, k in zip(tips, distance, nearest):  # a few tips per mesh
         if d < reach and not taken[k]:
             taken[k] = True
-            V[inner[k]] = mesh.V[tip]
-    return V
+            snapped[inner[k]] = mesh.V[tip]
+    # a move that turns a polygon over is taken back
+    turned = flipped_polygons(snapped, faces, mesh) & ~flipped_polygons(V, faces, mesh)
+    back = np.zeros(len(V), dtype=bool)
+    for i in np.flatnonzero(turned):
+        back[faces[i]] = True
+    snapped[back] = V[back]
+    return snapped
 
 
 def curvature_density(mesh, bundle, adaptive, smoothing=10):
