@@ -98,9 +98,13 @@ def flipped_polygons(V, faces, reference):
     their corners lie: against the sum of the normals of the faces closest to the corners
     (the centroid of a polygon bent over a thin ridge can lie nearer the far side)."""
     V = np.asarray(V, dtype=np.float64)
-    vertex_normal = reference.face_normals[_closest_faces(reference, V)]
-    degrees = np.array([len(f) for f in faces], dtype=np.int64)
     flipped = np.zeros(len(faces), dtype=bool)
+    if not len(faces):
+        return flipped
+    used = np.unique(np.concatenate(faces))
+    vertex_normal = np.zeros((len(V), 3))
+    vertex_normal[used] = reference.face_normals[_closest_faces(reference, V[used])]
+    degrees = np.array([len(f) for f in faces], dtype=np.int64)
     for d in np.unique(degrees):
         which = np.flatnonzero(degrees == d)
         corners = np.array([faces[i] for i in which], dtype=np.int64).reshape(-1, d)

@@ -194,10 +194,13 @@ def _snap_to_tips(mesh, V, faces, reach):
             taken[k] = True
             snapped[inner[k]] = mesh.V[tip]
     # a move that turns a polygon over is taken back
-    turned = flipped_polygons(snapped, faces, mesh) & ~flipped_polygons(V, faces, mesh)
+    moved = np.zeros(len(V), dtype=bool)
+    moved[inner[taken]] = True
+    around = [f for f in faces if moved[f].any()]
+    turned = flipped_polygons(snapped, around, mesh) & ~flipped_polygons(V, around, mesh)
     back = np.zeros(len(V), dtype=bool)
     for i in np.flatnonzero(turned):
-        back[faces[i]] = True
+        back[around[i]] = True
     snapped[back] = V[back]
     return snapped
 
