@@ -125,7 +125,7 @@ def _unbend(mesh, V, faces, rounds=8, step=0.25):
     return V
 
 
-def _square_up(mesh, V, faces, held, rounds=3, step=0.5):
+def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
     """(n, 3) float64 vertices moved towards right-angled quads: every quad corner aims at
     the nearest point, in the quad's plane, of the circle over the diagonal between its
     neighbours (where its angle is right, Thales), each vertex goes ``step`` of the way to
