@@ -230,6 +230,22 @@ def curvature_density(mesh, bundle, adaptive, smoothing=10):
     return d / np.sqrt(np.sum(area * d ** 2) / area.sum())
 
 
+def _integrate(field, spacing, align_boundary, density, injective, progress):
+    """(SeamlessIntegration or None, pure): the field integrated with its cones on grid
+    points (pure when they all are, and the boundary on isolines where asked), else with
+    real singular values, else with the boundary off the isolines."""
+    for round_singularities, on_isolines in ((True, align_boundary), (False, align_boundary), (False, False)):
+        try:
+            integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
+                                               density=density, injective=injective, boundary_isolines=on_isolines,
+                                               progress=progress)
+        except DirectionalError:
+            continue
+        return integration, bool(round_singularities and integration.unrounded_singularities == 0
+                                 and integration.unrounded_boundary == 0)
+    return None, False
+
+
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
                 injective=True, progress=None):
@@ -303,6 +319,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
             keep = ~np.isin(f_s, f_e)
             f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
     strength = np.r_[np.full(firm, _FIRM), np.full(len(f_e) - firm, _FEATURE_WEIGHT)]
+    designs = None
     if symmetry is not None:
         if curvature_weight > 0:
             raise FieldError("Symmetric remeshing does not take curvature alignment.")
@@ -319,39 +336,37 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         field = power_field(bundle, 4, f_e, bundle.to_intrinsic(f_e, d_e), hard=False, weights=strength)
         # Where soft features disagree (creases meeting at a corner) the field may turn by
         # tens of degrees across one edge, which quads cannot follow: the map collapses
-        # there. The faces around such edges are left free.
+        # there. The faces around such edges are left free; the field as designed stays
+        # the second choice, should the freed one not round onto the grid.
         soft = np.arange(len(f_e)) >= firm
         turning = np.abs(principal_matching(field.to_raw()).effort) / 4 > _MAX_TURN
         free = soft & np.isin(f_e, bundle.adjacency[turning].ravel())
         if free.any():
             keep = ~free
-            field = power_field(bundle, 4, f_e[keep], bundle.to_intrinsic(f_e[keep], d_e[keep]), hard=False,
-                                weights=strength[keep])
+            designs = [power_field(bundle, 4, f_e[keep], bundle.to_intrinsic(f_e[keep], d_e[keep]), hard=False,
+                                   weights=strength[keep]), field]
     elif len(f_e):
         field = power_field(bundle, 4, f_e, d_e)
     else:
         field = power_field(bundle, 4)
+    designs = designs or [field]
     spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
-    # +2/4 cones make doublets, +3/4 ones a quad folded onto itself; opposite cones much
-    # closer than a quad fold the quads between them
-    field = split_cones(principal_matching(field.to_raw()), cancel_within=_CANCEL * spacing)
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()
     report(0.2, "integrating")
     density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
     integration, pure = None, False
-    # fall back to real singular values, then to a boundary off the isolines
-    for round_singularities, on_isolines in ((True, align_boundary), (False, align_boundary), (False, False)):
-        try:
-            integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
-                                               density=density, injective=injective, boundary_isolines=on_isolines,
-                                               progress=lambda fraction, text: report(0.5 + 0.2 * fraction, text))
-        except DirectionalError:
-            continue
-        pure = (round_singularities and integration.unrounded_singularities == 0
-                and integration.unrounded_boundary == 0)
-        break
+    for design in designs:
+        # +2/4 cones make doublets, +3/4 ones a quad folded onto itself; opposite cones
+        # much closer than a quad fold the quads between them
+        candidate = split_cones(principal_matching(design.to_raw()), cancel_within=_CANCEL * spacing)
+        result, rounded = _integrate(candidate, spacing, align_boundary, density, injective,
+                                     lambda fraction, text: report(0.5 + 0.2 * fraction, text))
+        if result is not None and (integration is None or rounded):
+            integration, pure, field = result, rounded, candidate
+        if pure:
+            break
     if integration is None:
         raise FieldError("The field could not be integrated seamlessly.")
     times["integration"] = time.perf_counter() - t
