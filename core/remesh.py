@@ -94,8 +94,12 @@ def _on_boundary(mesh, polygons):
 def _polygon_edges(n_vertices, faces):
     """((k, 2) int64 the undirected edges of polygons, (n_vertices,) bool the vertices on
     edges that only one polygon uses)."""
-    ends = np.concatenate([np.c_[f, np.roll(f, -1)] for f in faces]) if len(faces) else np.zeros((0, 2), np.int64)
-    edges, uses = np.unique(np.sort(ends, axis=1), axis=0, return_counts=True)
+    degrees = np.array([len(f) for f in faces], dtype=np.int64)
+    ends = [np.zeros((0, 2), np.int64)]
+    for d in np.unique(degrees):
+        corners = np.array([faces[i] for i in np.flatnonzero(degrees == d)], dtype=np.int64).reshape(-1, d)
+        ends.append(np.stack([corners, np.roll(corners, -1, axis=1)], axis=2).reshape(-1, 2))
+    edges, uses = np.unique(np.sort(np.concatenate(ends), axis=1), axis=0, return_counts=True)
     on_boundary = np.zeros(n_vertices, dtype=bool)
     on_boundary[edges[uses == 1].ravel()] = True
     return edges, on_boundary
