@@ -196,7 +196,9 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
     point_face, point_bary = [], []
 
     def point_id(t, bary):
-        zeros = [k for k in range(3) if bary[k] == 0]
+        # keys hold numerators and denominators (Fractions are kept in lowest terms):
+        # hashing a Fraction costs a modular inverse
+        zeros = [k for k in range(3) if not bary[k]]
         if len(zeros) == 2:
             k = 3 - sum(zeros)
             key = ("v", int(Fo[t, k]))
@@ -205,9 +207,9 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
             k1 = (zeros[0] + 2) % 3
             a, b = int(Fo[t, k0]), int(Fo[t, k1])
             s = bary[k1] if a < b else bary[k0]
-            key = ("e", edge_of[(min(a, b), max(a, b))], s)
+            key = ("e", edge_of[(min(a, b), max(a, b))], s.numerator, s.denominator)
         else:
-            key = ("f", t, bary[0], bary[1])
+            key = ("f", t, bary[0].numerator, bary[0].denominator, bary[1].numerator, bary[1].denominator)
         pid = keys.get(key)
         if pid is None:
             pid = len(point_face)
