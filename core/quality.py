@@ -50,9 +50,7 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     except DirectionalError:
         tri, manifold, chi, genus, loops = None, False, 0, 0, 0
         boundary = np.zeros(len(V), dtype=bool)
-    valence = np.zeros(len(V), dtype=np.int64)
-    for f in faces:
-        np.add.at(valence, f, 1)
+    valence = np.bincount(np.concatenate(faces), minlength=len(V)) if len(faces) else np.zeros(len(V), np.int64)
     used = valence > 0
     # interior vertices away from valence 4 (boundary vertices are not counted)
     irregular = int(np.sum(used & ~boundary & (valence != 4)))
@@ -104,15 +102,23 @@ def flipped_polygons(V, faces, reference):
     used = np.unique(np.concatenate(faces))
     vertex_normal = np.zeros((len(V), 3))
     vertex_normal[used] = reference.face_normals[_closest_faces(reference, V[used])]
-    degrees = np.array([len(f) for f in faces], dtype=np.int64)
-    for d in np.unique(degrees):
-        which = np.flatnonzero(degrees == d)
-        corners = np.array([faces[i] for i in which], dtype=np.int64).reshape(-1, d)
+    for which, corners in polygons_by_degree(faces):
         P = V[corners]
         centered = P - P.mean(axis=1, keepdims=True)
         normal = np.cross(centered, np.roll(centered, -1, axis=1)).sum(axis=1)
         flipped[which] = np.einsum("ij,ij->i", normal, vertex_normal[corners].sum(axis=1)) < 0
     return flipped
+
+
+def polygons_by_degree(faces):
+    """[((k,) int64 polygon ids, (k, d) int64 their corners)] per degree d of a list of
+    polygons, so that polygons of one degree are handled as one array."""
+    degrees = np.array([len(f) for f in faces], dtype=np.int64)
+    groups = []
+    for d in np.unique(degrees):
+        which = np.flatnonzero(degrees == d)
+        groups.append((which, np.array([faces[i] for i in which], dtype=np.int64).reshape(-1, d)))
+    return groups
 
 
 def closest_points(mesh, points, candidates=16):

@@ -13,7 +13,7 @@ from .errors import DirectionalError, FieldError
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .power_field import power_field
-from .quality import closest_points, flipped_polygons
+from .quality import closest_points, flipped_polygons, polygons_by_degree
 from .seamless import seamless_integration
 from .symmetry import mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle
@@ -94,10 +94,8 @@ def _on_boundary(mesh, polygons):
 def _polygon_edges(n_vertices, faces):
     """((k, 2) int64 the undirected edges of polygons, (n_vertices,) bool the vertices on
     edges that only one polygon uses)."""
-    degrees = np.array([len(f) for f in faces], dtype=np.int64)
     ends = [np.zeros((0, 2), np.int64)]
-    for d in np.unique(degrees):
-        corners = np.array([faces[i] for i in np.flatnonzero(degrees == d)], dtype=np.int64).reshape(-1, d)
+    for _, corners in polygons_by_degree(faces):
         ends.append(np.stack([corners, np.roll(corners, -1, axis=1)], axis=2).reshape(-1, 2))
     edges, uses = np.unique(np.sort(np.concatenate(ends), axis=1), axis=0, return_counts=True)
     on_boundary = np.zeros(n_vertices, dtype=bool)
@@ -105,14 +103,14 @@ def _polygon_edges(n_vertices, faces):
     return edges, on_boundary
 
 
-def _unbend(mesh, V, faces, rounds=8, step=0.25):
+def _unbend(mesh, V, faces, edges, on_boundary, rounds=8, step=0.25):
     """(n, 3) float64 vertices with the polygons bent over a spike straightened: the
     vertices of polygons whose normal points against the input's at their corners move a
     quarter of the way to the centroid of their neighbours and back onto the input
-    surface, up to ``rounds`` times. Boundary vertices stay."""
+    surface, up to ``rounds`` times. ``edges``, ``on_boundary``: from
+    :func:`_polygon_edges`; boundary vertices stay."""
     if not len(faces):
         return V
-    edges, on_boundary = _polygon_edges(len(V), faces)
     count = np.bincount(edges.ravel(), minlength=len(V))
     V = np.array(V, dtype=np.float64)
     for _ in range(rounds):
@@ -159,12 +157,12 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
     return V
 
 
-def _held_vertices(mesh, V, faces, sharp, reach, tip_reach):
-    """(n,) bool output vertices that squaring must not move: on the output's boundary,
-    within ``reach`` of a crease (``sharp`` (nE,) bool input edges), or where the input's
-    inner vertices within ``tip_reach`` hold more than 0.5 rad of angle defect together
-    (a tip or a saddle curved tightly against the grid)."""
-    held = _polygon_edges(len(V), faces)[1]
+def _held_vertices(mesh, V, on_boundary, sharp, reach, tip_reach):
+    """(n,) bool output vertices that squaring must not move: on the output's boundary
+    (``on_boundary``), within ``reach`` of a crease (``sharp`` (nE,) bool input edges), or
+    where the input's inner vertices within ``tip_reach`` hold more than 0.5 rad of angle
+    defect together (a tip or a saddle curved tightly against the grid)."""
+    held = on_boundary.copy()
     inner = np.flatnonzero(~mesh.is_boundary_vertex)
     pairs = cKDTree(V).sparse_distance_matrix(cKDTree(mesh.V[inner]), tip_reach, output_type="coo_matrix")
     curvature = np.bincount(pairs.row, mesh.angle_defects[inner[pairs.col]], minlength=len(V))
@@ -179,14 +177,14 @@ def _held_vertices(mesh, V, faces, sharp, reach, tip_reach):
     return held
 
 
-def _snap_to_tips(mesh, V, faces, reach):
+def _snap_to_tips(mesh, V, faces, on_boundary, reach):
     """(n, 3) float64 vertices with spike tips kept: for every inner input vertex whose
-    angle defect exceeds 1 rad (sharpest first), the nearest inner output vertex within
-    ``reach`` not yet taken moves onto it (quads around a spike otherwise cut its tip),
-    unless that turns a polygon over."""
+    angle defect exceeds 1 rad (sharpest first), the nearest output vertex off the
+    output's boundary (``on_boundary``) within ``reach`` not yet taken moves onto it
+    (quads around a spike otherwise cut its tip), unless that turns a polygon over."""
     V = np.array(V, dtype=np.float64)
     tips = np.flatnonzero((mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex)
-    inner = np.flatnonzero(~_polygon_edges(len(V), faces)[1])
+    inner = np.flatnonzero(~on_boundary)
     if not len(tips) or not len(inner):
         return V
     tips = tips[np.argsort(-mesh.angle_defects[tips], kind="stable")]
@@ -315,8 +313,9 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         f_e = np.r_[f_e[keep], guide_faces]
         d_e = np.r_[d_e[keep], np.asarray(guide_directions, dtype=np.float64).reshape(-1, 3)]
     firm = len(f_e)  # the first firm constraints are followed exactly, the rest (sharp features) softly
+    detected = sharp_edges(mesh, sharp_angle) if sharp_angle is not None else np.zeros(mesh.n_edges, dtype=bool)
     if sharp_angle is not None:
-        sharp = sharp_edges(mesh, sharp_angle) & ~exact
+        sharp = detected & ~exact
         if sharp.any():
             # detected features zig-zag on coarse meshes: follow their smoothed direction
             f_s, d_s = edge_constraints(mesh, sharp, smoothing=_FEATURE_SMOOTHING)
@@ -379,12 +378,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     report(0.7, "meshing the isolines")
     polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
-    creases = exact & ~mesh.is_boundary_edge
-    if sharp_angle is not None:
-        creases |= sharp_edges(mesh, sharp_angle)
-    V = _snap_to_tips(mesh, polygons.V, polygons.faces, _SNAP_REACH * spacing)
-    held = _held_vertices(mesh, V, polygons.faces, creases, _HOLD_NEAR_SHARP * spacing, spacing)
-    V = _unbend(mesh, _square_up(mesh, V, polygons.faces, held), polygons.faces)
+    creases = (exact & ~mesh.is_boundary_edge) | detected
+    edges, on_boundary = _polygon_edges(len(polygons.V), polygons.faces)
+    V = _snap_to_tips(mesh, polygons.V, polygons.faces, on_boundary, _SNAP_REACH * spacing)
+    held = _held_vertices(mesh, V, on_boundary, creases, _HOLD_NEAR_SHARP * spacing, spacing)
+    V = _unbend(mesh, _square_up(mesh, V, polygons.faces, held), polygons.faces, edges, on_boundary)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0
