@@ -9,6 +9,11 @@ Points are identified globally by canonical keys (a mesh vertex; a parameter on 
 mesh edge; a point inside one triangle). The arrangement's cells are merged across
 triangle edges into the polygons of the output mesh, whose vertices are the points
 where isolines of different families cross (and where isolines meet the boundary).
+
+Most triangles of a fine mesh hold no isoline or one or two that pass no corner: those
+are cut directly, in numpy, from the exact ends of the isolines on their edges (whether
+two of them cross follows from the order of their ends around the triangle). The
+others go through the general arrangement, isoline by isoline.
 """
 
 from dataclasses import dataclass
@@ -17,6 +22,8 @@ from functools import cmp_to_key
 from math import gcd
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from .errors import FieldError
 from .injectivity import angle_sums
@@ -187,95 +194,290 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
     """
     families = line_families(integration.reduction)
     numerators, D = _exact_values(integration, mesh, singular_vertices, resolution=24)
-    cut = integration.cut
-    F, Fo = cut.F, mesh.F
-    EV = mesh.EV
-    edge_of = {(min(a, b), max(a, b)): e for e, (a, b) in enumerate(EV)}
+    F = integration.cut.F
+    points = _Points(mesh)
+    cells = _CellEdges()
+    g_float = np.einsum("lj,tkj->tlk", families.astype(float), integration.functions[F])
+    g_exact = np.einsum("lj,tkj->tlk", families.astype(numerators.dtype), numerators[F])  # values times D
+    # Every level within the snapping error (far below 1e-6) of the float range is counted.
+    levels = np.maximum(np.floor(g_float.max(axis=2) + 1e-6) - np.ceil(g_float.min(axis=2) - 1e-6) + 1, 0)
+    count = levels.sum(axis=1)
+    _plain_cells(mesh, np.flatnonzero(count == 0), cells)
+    general = np.flatnonzero(count > 0)
+    if numerators.dtype == np.int64:
+        general = _chord_cells(mesh, general[count[general] <= 2], g_float, g_exact, levels, D, points, cells)
+        general = np.union1d(general, np.flatnonzero(count > 2))
+    _general_cells(mesh, general, g_exact, D, points, cells)
+    corners = _parameter_corners(integration, mesh)
+    return _assemble(cells, points, mesh, corners)
 
-    keys = {}            # canonical key -> output point id
-    point_face, point_bary = [], []
 
-    def point_id(t, bary):
-        # keys hold numerators and denominators (Fractions are kept in lowest terms):
-        # hashing a Fraction costs a modular inverse
+class _Points:
+    """Output point candidates: every mesh vertex (id = its index), points on mesh edges
+    and points inside triangles, each with the triangle it lies in and its barycentric
+    coordinates there. Points on an edge are identified by (edge, s): s the exact
+    parameter from the edge's lower-numbered vertex, in lowest terms."""
+
+    def __init__(self, mesh):
+        self.mesh = mesh
+        nV, nF = mesh.n_vertices, mesh.n_faces
+        face = np.zeros(nV, dtype=np.int64)
+        corner = np.zeros(nV, dtype=np.int64)
+        face[mesh.F.ravel()] = np.repeat(np.arange(nF), 3)
+        corner[mesh.F.ravel()] = np.tile(np.arange(3), nF)
+        self.faces = [face]
+        self.barys = [np.eye(3)[corner]]
+        self.count = nV
+        self.keys = {}  # (edge, num, den) or (face, n0, d0, n1, d1) -> id, for the general path
+        self._new_face, self._new_bary = [], []
+        self.edge_of = None
+
+    def add_edge_points(self, edge, num, den, face, bary):
+        """Ids of points on mesh edges, (k,) int64 edge, (k,) int64 num / den (den > 0, lowest
+        terms), found in (k,) int64 faces at (k, 3) float64 barycentric coordinates."""
+        rows = np.c_[edge, num, den]
+        unique, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+        ids = self.count + np.arange(len(unique))
+        self.count += len(unique)
+        self.faces.append(face[first])
+        self.barys.append(bary[first])
+        self._unique_edge_points = (unique, ids)
+        return ids[inverse.ravel()]
+
+    def share_edge_points(self, edges):
+        """Make the edge points on the given mesh edges known to :meth:`point_id`."""
+        if not hasattr(self, "_unique_edge_points"):
+            return
+        unique, ids = self._unique_edge_points
+        keep = np.isin(unique[:, 0], edges)
+        self.keys.update(zip(map(tuple, unique[keep].tolist()), ids[keep].tolist()))
+
+    def new_point(self, t, bary):
+        """Id of a new point inside triangle t at float barycentric coordinates."""
+        self._new_face.append(t)
+        self._new_bary.append(bary)
+        self.count += 1
+        return self.count - 1
+
+    def point_id(self, t, bary):
+        """Id of the point at exact barycentric coordinates (3 Fractions) of triangle t."""
         zeros = [k for k in range(3) if not bary[k]]
         if len(zeros) == 2:
-            k = 3 - sum(zeros)
-            key = ("v", int(Fo[t, k]))
-        elif len(zeros) == 1:
+            return int(self.mesh.F[t, 3 - sum(zeros)])
+        if len(zeros) == 1:
             k0 = (zeros[0] + 1) % 3
-            k1 = (zeros[0] + 2) % 3
-            a, b = int(Fo[t, k0]), int(Fo[t, k1])
-            s = bary[k1] if a < b else bary[k0]
-            key = ("e", edge_of[(min(a, b), max(a, b))], s.numerator, s.denominator)
+            a, b = int(self.mesh.F[t, k0]), int(self.mesh.F[t, (k0 + 1) % 3])
+            s = bary[(k0 + 1) % 3] if a < b else bary[k0]
+            # numerators and denominators: hashing a Fraction costs a modular inverse
+            key = (int(self.mesh.FE[t, k0]), s.numerator, s.denominator)
         else:
-            key = ("f", t, bary[0].numerator, bary[0].denominator, bary[1].numerator, bary[1].denominator)
-        pid = keys.get(key)
+            key = (t, bary[0].numerator, bary[0].denominator, bary[1].numerator, bary[1].denominator)
+        pid = self.keys.get(key)
         if pid is None:
-            pid = len(point_face)
-            keys[key] = pid
-            point_face.append(t)
-            point_bary.append([float(b) for b in bary])
-        return pid, key
+            pid = self.keys[key] = self.new_point(t, [float(b) for b in bary])
+        return pid
 
-    # per triangle: cells of the arrangement, as cycles of (point id) with the kind of each edge
-    piece_owner = {}     # undirected non-isoline piece on a mesh edge -> list of cell ids
-    cells = []           # list of lists of (from point, to point, is_isoline, piece key)
-    iso_pieces = set()   # undirected isoline pieces, over the whole mesh
+    def locations(self):
+        """(nP,) int64 triangles and (nP, 3) float64 barycentric coordinates of every point."""
+        faces = np.concatenate(self.faces + [np.asarray(self._new_face, dtype=np.int64)])
+        barys = np.concatenate(self.barys + [np.asarray(self._new_bary, dtype=np.float64).reshape(-1, 3)])
+        return faces, barys
+
+
+class _CellEdges:
+    """The cells of every triangle's arrangement as directed edges (cell, from point, to
+    point, whether it runs along an isoline), cells counter-clockwise; edges that are not
+    isolines lie on the triangle's boundary."""
+
+    def __init__(self):
+        self.blocks = []  # (cell, u, v, iso) arrays
+        self.cell, self.u, self.v, self.iso = [], [], [], []
+        self.count = 0
+
+    def add_arrays(self, cell, u, v, iso):
+        self.blocks.append((cell.ravel(), u.ravel(), v.ravel(), iso.ravel()))
+
+    def add_cell(self, loop):
+        """One cell: a list of (from, to, is_isoline)."""
+        c = self.count
+        self.count += 1
+        for x, y, iso in loop:
+            self.cell.append(c)
+            self.u.append(x)
+            self.v.append(y)
+            self.iso.append(iso)
+
+    def arrays(self):
+        self.blocks.append((np.asarray(self.cell, dtype=np.int64), np.asarray(self.u, dtype=np.int64),
+                            np.asarray(self.v, dtype=np.int64), np.asarray(self.iso, dtype=bool)))
+        return tuple(np.concatenate(parts) for parts in zip(*self.blocks))
+
+
+def _plain_cells(mesh, triangles, cells):
+    """Triangles that hold no isoline: one cell each, the triangle."""
+    cell = cells.count + np.arange(len(triangles))
+    cells.count += len(triangles)
+    corners = mesh.F[triangles]
+    cells.add_arrays(np.repeat(cell, 3), corners, corners[:, [1, 2, 0]], np.zeros(3 * len(triangles), dtype=bool))
+
+
+_CLEAR = 1e-6  # float distance of every corner from a chord's level: far above the snapping error
+_APART = 1e-9  # float distance of two chord ends on one edge: far above float error
+
+
+def _chord_cells(mesh, triangles, g_float, g_exact, levels, D, points, cells):
+    """Cells of the triangles crossed by one or two isolines ("chords") that pass no corner
+    and do not meet on an edge; returns the others (for the general arrangement).
+
+    The chords' ends on the edges are exact rationals in int64; whether two chords cross
+    follows from the order of their ends around the triangle, which floats decide exactly
+    where the ends lie further apart than ``_APART`` (closer ones go to the general path).
+    """
+    L = levels.shape[1]
+    per_family = levels[triangles].astype(np.int64)  # (m, L)
+    reps = per_family.ravel()
+    local = np.repeat(np.arange(len(triangles)), L)
+    line_tri = np.repeat(local, reps)
+    line_family = np.repeat(np.tile(np.arange(L), len(triangles)), reps)
+    starts = np.cumsum(reps) - reps
+    lowest = np.ceil(g_float[triangles].min(axis=2) - 1e-6).astype(np.int64).ravel()
+    line_level = np.repeat(lowest, reps) + np.arange(reps.sum()) - np.repeat(starts, reps)
+    t = triangles[line_tri]
+    gf = g_float[t, line_family]
+    unclear = np.abs(gf - line_level[:, None]).min(axis=1) <= _CLEAR
+    bad = np.zeros(len(triangles), dtype=bool)
+    bad[line_tri[unclear]] = True
+
+    g = g_exact[t, line_family]  # (lines, 3) exact values times D
+    level = line_level * D
+    above = g > level[:, None]
+    alone = above != (above.sum(axis=1) >= 2)[:, None]
+    k = np.argmax(alone, axis=1)  # the corner the chord cuts off
+    k1, k2 = (k + 1) % 3, (k + 2) % 3
+    rows = np.arange(len(t))
+    gk, gk1, gk2 = g[rows, k], g[rows, k1], g[rows, k2]
+    # P on the edge k -> k1 at weight (level - g_k) / (g_k1 - g_k) of corner k1; Q on the
+    # edge k2 -> k at weight (level - g_k2) / (g_k - g_k2) of corner k
+    ends = []
+    for a, b, num, den in ((k, k1, level - gk, gk1 - gk), (k2, k, level - gk2, gk - gk2)):
+        sign = np.where(den < 0, -1, 1)
+        num, den = num * sign, np.where(den == 0, 1, den * sign)  # 0: a corner on the chord (unclear)
+        weight = num / den
+        va, vb = mesh.F[t, a], mesh.F[t, b]
+        s_num = np.where(va < vb, num, den - num)
+        common = np.gcd(s_num, den)
+        bary = np.zeros((len(t), 3))
+        bary[rows, a] = 1 - weight
+        bary[rows, b] = weight
+        ends.append((mesh.FE[t, a], s_num // common, den // common, bary, a + weight))
+    (eP, nP, dP, bP, posP), (eQ, nQ, dQ, bQ, posQ) = ends
+
+    # two chords: ends on one edge too close to order go to the general arrangement
+    two = np.flatnonzero(np.diff(line_tri) == 0)  # first chord of every pair
+    pos = np.c_[posP, posQ]
+    for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
+        a, b = pos[two, i], pos[two + 1, j]
+        close = (np.floor(a) == np.floor(b)) & (np.abs(a - b) < _APART)
+        bad[line_tri[two[close]]] = True
+    keep_line = ~bad[line_tri]
+    ids = points.add_edge_points(np.r_[eP, eQ][np.r_[keep_line, keep_line]],
+                                 np.r_[nP, nQ][np.r_[keep_line, keep_line]],
+                                 np.r_[dP, dQ][np.r_[keep_line, keep_line]],
+                                 np.r_[t, t][np.r_[keep_line, keep_line]],
+                                 np.r_[bP, bQ][np.r_[keep_line, keep_line]])
+    P = np.full(len(t), -1, dtype=np.int64)
+    Q = np.full(len(t), -1, dtype=np.int64)
+    P[keep_line], Q[keep_line] = np.split(ids, 2)
+
+    single = keep_line & (per_family.sum(axis=1)[line_tri] == 1)
+    _single_chord_cells(mesh, t[single], k[single], P[single], Q[single], cells)
+    for first in two[keep_line[two]]:
+        second = first + 1
+        _two_chord_cells(mesh, int(t[first]), [
+            (int(P[c]), int(Q[c]), float(posP[c]), float(posQ[c]), [int(x) for x in g[c]], int(level[c]))
+            for c in (first, second)], points, cells)
+    return triangles[bad]
+
+
+def _single_chord_cells(mesh, t, k, P, Q, cells):
+    """A chord from P (on edge k -> k+1) to Q (on edge k+2 -> k) cuts triangle t in two:
+    the corner k and the rest."""
+    v0, v1, v2 = (mesh.F[t, (k + j) % 3] for j in range(3))
+    m = len(t)
+    first = cells.count + 2 * np.arange(m)
+    cells.count += 2 * m
+    cell = np.c_[first, first, first, first + 1, first + 1, first + 1, first + 1]
+    u = np.c_[v0, P, Q, P, v1, v2, Q]
+    v = np.c_[P, Q, v0, v1, v2, Q, P]
+    iso = np.zeros((m, 7), dtype=bool)
+    iso[:, [1, 6]] = True
+    cells.add_arrays(cell, u, v, iso)
+
+
+def _two_chord_cells(mesh, t, chords, points, cells):
+    """Cells of triangle t cut by two chords (P, Q, perimeter positions of P and Q, exact
+    corner values, exact level), which cross where their ends interleave around it.
+
+    The perimeter position of a point is k + w on the edge from corner k to k + 1, at
+    weight w of corner k + 1. Cells are walked with the cell on the left of every edge."""
+    perimeter = [(float(k), int(mesh.F[t, k]), None) for k in range(3)]
+    for c, (P, Q, pos_p, pos_q, _, _) in enumerate(chords):
+        perimeter += [(pos_p, P, c), (pos_q, Q, c)]
+    perimeter.sort()
+    order = [p for _, p, _ in perimeter]
+    index = {p: i for i, p in enumerate(order)}
+    (Pa, Qa, pa, qa, ga, la), (Pb, Qb, pb, qb, gb, lb) = chords
+
+    def on_arc(x, start, end):  # x strictly inside the counter-clockwise arc start -> end
+        return 0 < (x - start) % 3 < (end - start) % 3
+
+    along = {}  # chord neighbours of every chord end (and of the crossing)
+    if on_arc(pb, pa, qa) != on_arc(qb, pa, qa):
+        m = [[1, 1, 1], ga, gb]
+        det = _det3(m)
+        bary = []
+        for j in range(3):
+            mj = [row[:] for row in m]
+            mj[0][j], mj[1][j], mj[2][j] = 1, la, lb
+            bary.append(_det3(mj) / det)
+        X = points.new_point(t, bary)
+        along.update({Pa: X, Qa: X, Pb: X, Qb: X})
+        # counter-clockwise around X: towards Qa, the end of b on the left of Pa -> Qa, Pa, the other
+        left, right = (Qb, Pb) if on_arc(qb, qa, pa) else (Pb, Qb)
+        around_x = [Qa, left, Pa, right]
+    else:
+        along.update({Pa: Qa, Qa: Pa, Pb: Qb, Qb: Pb})
+        X, around_x = None, None
+
+    def turn(a, b):
+        """The edge after a -> b with the cell on the left."""
+        if b == X:
+            return around_x[(around_x.index(a) - 1) % 4]
+        i = index[b]
+        if a == order[i - 1] and b in along:
+            return along[b]  # from the perimeter onto the chord
+        return order[(i + 1) % len(order)]  # from a chord (or past a corner) along the perimeter
+
+    starts = [(order[i], order[(i + 1) % len(order)]) for i in range(len(order))]
+    used = set()
+    for a, b in starts:
+        if (a, b) in used:
+            continue
+        loop = []
+        while (a, b) not in used:
+            used.add((a, b))
+            iso = not (index.get(a, -1) >= 0 and index.get(b, -2) == (index.get(a, -1) + 1) % len(order))
+            loop.append((a, b, iso))
+            a, b = b, turn(a, b)
+        cells.add_cell(loop)
+
+
+def _general_cells(mesh, triangles, g_exact, D, points, cells):
+    """Cells of the exact arrangement of every isoline in each of the given triangles."""
+    points.share_edge_points(mesh.FE[triangles].ravel())
     one, zero = Fraction(1), Fraction(0)
     corners = [(one, zero, zero), (zero, one, zero), (zero, zero, one)]
-    # Triangles whose (float) values span no integer, with a margin far above the snapping
-    # error, hold no isoline: their single cell is the triangle itself.
-    g_float = np.einsum("lj,tkj->tlk", families.astype(float), integration.functions[F])
-    levels = np.maximum(np.floor(g_float.max(axis=2) + 1e-6) - np.ceil(g_float.min(axis=2) - 1e-6) + 1, 0)
-    crossed = levels.sum(axis=1) > 0
-    # Triangles crossed by one isoline that passes no corner (far from it against the
-    # snapping error) are cut in two cells directly; the general arrangement does the rest.
-    single = levels.sum(axis=1) == 1
-    single_family = np.argmax(levels, axis=1)
-    single_level = np.ceil(g_float[np.arange(len(F)), single_family].min(axis=1) - 1e-6)
-    clear = np.abs(g_float[np.arange(len(F)), single_family] - single_level[:, None]).min(axis=1) > 1e-6
-    single &= clear
-    for t in np.flatnonzero(~crossed):
-        ids = [point_id(t, corners[k])[0] for k in range(3)]
-        record = []
-        cell = len(cells)
-        for k in range(3):
-            a, b = int(Fo[t, k]), int(Fo[t, (k + 1) % 3])
-            u, v = ids[k], ids[(k + 1) % 3]
-            piece = (edge_of[(min(a, b), max(a, b))], min(u, v), max(u, v))
-            record.append((u, v, False, piece))
-            piece_owner.setdefault(piece, []).append((cell, u, v))
-        cells.append(record)
-    # exact family values at the corners: integers over the common denominator D
-    g_exact = np.einsum("lj,tkj->tlk", families.astype(numerators.dtype), numerators[F])
-    for t in np.flatnonzero(single):
-        gl = [int(x) for x in g_exact[t, single_family[t]]]
-        level = int(single_level[t]) * D
-        above = [x > level for x in gl]
-        k0 = next(k for k in range(3) if above[k] != above[(k + 1) % 3] and above[k] != above[(k + 2) % 3])
-        k1, k2 = (k0 + 1) % 3, (k0 + 2) % 3
-        s_p = Fraction(level - gl[k0], gl[k1] - gl[k0])  # along k0 -> k1
-        s_q = Fraction(level - gl[k2], gl[k0] - gl[k2])  # along k2 -> k0
-        bp, bq = [zero, zero, zero], [zero, zero, zero]
-        bp[k0], bp[k1] = 1 - s_p, s_p
-        bq[k2], bq[k0] = 1 - s_q, s_q
-        P, Q = point_id(t, tuple(bp))[0], point_id(t, tuple(bq))[0]
-        v0, v1, v2 = (point_id(t, corners[k])[0] for k in (k0, k1, k2))
-        e01, e12, e20 = (edge_of[(min(a, b), max(a, b))] for a, b in
-                         ((Fo[t, k0], Fo[t, k1]), (Fo[t, k1], Fo[t, k2]), (Fo[t, k2], Fo[t, k0])))
-        for loop in (((v0, P, e01), (P, Q, None), (Q, v0, e20)),
-                     ((P, v1, e01), (v1, v2, e12), (v2, Q, e20), (Q, P, None))):
-            cell = len(cells)
-            record = []
-            for x, y, e in loop:
-                piece = None if e is None else (e, min(x, y), max(x, y))
-                record.append((x, y, e is None, piece))
-                if piece is not None:
-                    piece_owner.setdefault(piece, []).append((cell, x, y))
-            cells.append(record)
-        iso_pieces.add((min(P, Q), max(P, Q)))
-    for t in np.flatnonzero(crossed & ~single):
+    for t in triangles.tolist():
         g = [[int(x) for x in row] for row in g_exact[t]]  # exact values times D
         segments = []  # (family, level, P, Q) barycentric endpoints
         for l, gl in enumerate(g):
@@ -316,15 +518,13 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
                     on_segment[j].append(p)
         # planar graph of the triangle in reference coordinates (x, y) = (b1, b2)
         edges = {}  # (u, v) point ids -> is_isoline
-        pieces = {}  # (u, v) -> (mesh edge, min, max) for pieces of the triangle's boundary
         coord = {}
         for i, s in enumerate(segments):
             P, Q = s[2], s[3]
             d = (Q[1] - P[1], Q[2] - P[2])
-            pts = _along(on_segment[i], P, d)
             ids = []
-            for b in pts:
-                pid, _ = point_id(t, b)
+            for b in _along(on_segment[i], P, d):
+                pid = points.point_id(t, b)
                 coord[pid] = (b[1], b[2])
                 ids.append(pid)
             for u, v in zip(ids[:-1], ids[1:]):
@@ -339,21 +539,16 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
                 if b[(k + 2) % 3] == 0:
                     boundary_points[k].append((b[(k + 1) % 3], pid))
         for k in range(3):
-            pid, _ = point_id(t, corners[k])
+            pid = points.point_id(t, corners[k])
             coord[pid] = (corners[k][1], corners[k][2])
             boundary_points[k].append((zero, pid))
             boundary_points[(k + 2) % 3].append((one, pid))
         for k in range(3):
             chain = [pid for _, pid in sorted(set(boundary_points[k]))]
-            a, b = int(Fo[t, k]), int(Fo[t, (k + 1) % 3])
-            e = edge_of[(min(a, b), max(a, b))]
             for u, v in zip(chain[:-1], chain[1:]):
-                if u == v:
-                    continue
-                if (u, v) not in edges:
+                if u != v and (u, v) not in edges:
                     edges[(u, v)] = False
                     edges[(v, u)] = False
-                pieces[(u, v)] = pieces[(v, u)] = (e, min(u, v), max(u, v))
         # cells: faces of the planar graph, walked counter-clockwise
         out = {}
         for (u, v) in edges:
@@ -377,22 +572,8 @@ def mesh_isolines(integration, mesh, singular_vertices=()):
             area = sum(_cross((0, 0), fcoord[x], fcoord[y]) for x, y in cycle)
             if abs(area) < _FILTER:  # only the sign matters: decide it exactly when in doubt
                 area = sum(_cross((0, 0), coord[x], coord[y]) for x, y in cycle)
-            if area <= 0:
-                continue  # the outside of the triangle
-            cell = len(cells)
-            record = []
-            for x, y in cycle:
-                iso = edges[(x, y)]
-                piece = None if iso else pieces.get((x, y))
-                record.append((x, y, iso, piece))
-                if piece is not None:
-                    piece_owner.setdefault(piece, []).append((cell, x, y))
-            cells.append(record)
-        for (u, v), iso in edges.items():
-            if iso and u < v:
-                iso_pieces.add((u, v))
-    corners = {keys[("v", int(v))] for v in _parameter_corners(integration, mesh) if ("v", int(v)) in keys}
-    return _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary, corners)
+            if area > 0:  # else the outside of the triangle
+                cells.add_cell([(x, y, edges[(x, y)]) for x, y in cycle])
 
 
 def _parameter_corners(integration, mesh):
@@ -472,70 +653,72 @@ def _det3(m):
             + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
 
 
-def _assemble(cells, piece_owner, iso_pieces, mesh, point_face, point_bary, corners=frozenset()):
-    """Merge cells across non-isoline pieces inside the surface; read off polygons.
+def _assemble(cells, points, mesh, corners):
+    """Merge cells across the pieces of mesh edges inside the surface; read off polygons.
 
-    iso_pieces : set of undirected isoline pieces (u, v); corners : point ids of corners
-    of the parameter domain on the boundary."""
-    parent = list(range(len(cells)))
-
-    def find(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    boundary_piece = set()
-    for piece, owners in piece_owner.items():
-        if len(owners) == 2:
-            a, b = find(owners[0][0]), find(owners[1][0])
-            if a != b:
-                parent[a] = b
-        else:
-            boundary_piece.add(piece)
-    # directed boundary edges of every region: isoline edges and mesh-boundary pieces
-    region_edges = {}
-    for c, record in enumerate(cells):
-        r = find(c)
-        for x, y, iso, piece in record:
-            if iso or piece in boundary_piece:
-                region_edges.setdefault(r, {})[x] = y
+    corners : (k,) int64 mesh vertices that are corners of the parameter domain on the
+    boundary (where two isolines running along the boundary meet)."""
+    cell, u, v, iso = cells.arrays()
+    n_points = points.count
+    lo, hi = np.minimum(u, v), np.maximum(u, v)
+    piece = lo * n_points + hi
+    # pieces of mesh edges shared by two cells join them; the others are on the boundary
+    inner = np.flatnonzero(~iso)
+    order = inner[np.argsort(piece[inner], kind="stable")]
+    key = piece[order]
+    first = np.r_[True, key[1:] != key[:-1]]
+    group = np.cumsum(first) - 1
+    size = np.bincount(group)
+    pairs = np.flatnonzero(first & (size[group] == 2))
+    graph = sp.coo_matrix((np.ones(len(pairs)), (cell[order[pairs]], cell[order[pairs + 1]])),
+                          shape=(cells.count, cells.count))
+    region = connected_components(graph, directed=False)[1]
+    on_boundary = np.zeros(len(cell), dtype=bool)
+    on_boundary[order] = size[group] != 2
     # vertices that stay: isoline crossings, isoline ends on the boundary, and corners of
     # the parameter domain where two isolines running along the boundary meet
-    degree = {}
-    for u, v in iso_pieces:
-        degree[u] = degree.get(u, 0) + 1
-        degree[v] = degree.get(v, 0) + 1
-    for piece in boundary_piece:
-        _, u, v = piece
-        degree[u] = degree.get(u, 0) + 1
-        degree[v] = degree.get(v, 0) + 1
-    keep = {p for p, d in degree.items() if d >= 3 or d == 2 and p in corners}
+    kept_edges = iso | on_boundary
+    undirected = np.unique(piece[kept_edges])
+    degree = np.bincount(np.r_[undirected // n_points, undirected % n_points], minlength=n_points)
+    is_corner = np.zeros(n_points, dtype=bool)
+    is_corner[corners] = True
+    keep = (degree >= 3) | (degree == 2) & is_corner
+    # every region's boundary: its directed isoline and boundary edges, chained
+    r, x, y = region[cell[kept_edges]], u[kept_edges], v[kept_edges]
+    start_key = r * n_points + x
+    by_start = np.argsort(start_key, kind="stable")
+    start_key = start_key[by_start]
+    r, x, y = r[by_start], x[by_start], y[by_start]
+    successor = np.searchsorted(start_key, r * n_points + y)
+    successor[successor == len(r)] = 0
+    chained = (start_key[successor] == r * n_points + y) & np.r_[start_key[1:] != start_key[:-1], True] \
+        & np.r_[True, start_key[1:] != start_key[:-1]]
+    bounds = np.flatnonzero(np.r_[True, r[1:] != r[:-1], True])
     faces, open_regions = [], 0
-    new_id = {}
-    for r, succ in region_edges.items():
-        start = next(iter(succ))
-        loop, x = [start], succ[start]
-        while x != start and x in succ and len(loop) <= len(succ):
-            loop.append(x)
-            x = succ[x]
-        if x != start or len(loop) != len(succ):
+    successor, chained, keep_point, x = successor.tolist(), chained.tolist(), keep.tolist(), x.tolist()
+    for s, e in zip(bounds[:-1].tolist(), bounds[1:].tolist()):
+        loop, i = [], s
+        while len(loop) < e - s and chained[i]:
+            loop.append(x[i])
+            i = successor[i]
+            if i == s:
+                break
+        if i != s or len(loop) != e - s:
             open_regions += 1
             continue
-        corners = [p for p in loop if p in keep]
-        if len(corners) < 3:
+        polygon = [p for p in loop if keep_point[p]]
+        if len(polygon) < 3:
             open_regions += 1
             continue
-        faces.append(corners)
-    used = sorted({p for f in faces for p in f})
-    for i, p in enumerate(used):
-        new_id[p] = i
-    face = np.array([point_face[p] for p in used], dtype=np.int64)
-    bary = np.array([point_bary[p] for p in used], dtype=np.float64).reshape(-1, 3)
+        faces.append(polygon)
+    used, inverse = np.unique(np.concatenate(faces) if faces else np.zeros(0, dtype=np.int64), return_inverse=True)
+    point_face, point_bary = points.locations()
+    face, bary = point_face[used], point_bary[used]
     V = np.einsum("ik,ikj->ij", bary, mesh.V[mesh.F[face]])
+    sizes = np.cumsum([len(f) for f in faces])[:-1]
     return IsolineMesh(
         V=V,
-        faces=[np.array([new_id[p] for p in f], dtype=np.int64) for f in faces],
+        faces=np.split(inverse.ravel().astype(np.int64), sizes) if faces else [],
         vertex_face=face,
         vertex_barycentric=bary,
         n_open_regions=open_regions,

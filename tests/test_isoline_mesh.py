@@ -89,3 +89,42 @@ def test_every_N_meshes_to_completion(mesh_name, N):
     # vertices are points of the input triangles they are recorded in
     P = tb.mesh.V[tb.mesh.F[qm.vertex_face]]
     np.testing.assert_allclose(np.einsum("ij,ijk->ik", qm.vertex_barycentric, P), qm.V, atol=1e-12)
+
+
+def _polygons_by_position(qm):
+    """Every polygon as the cyclic sequence of its vertex positions, from its smallest."""
+    out = []
+    for f in qm.faces:
+        p = [tuple(np.round(qm.V[i], 9)) for i in f]
+        j = p.index(min(p))
+        out.append(tuple(p[j:] + p[:j]))
+    return sorted(out)
+
+
+@pytest.mark.parametrize("N", [4, 7])
+def test_chord_triangles_mesh_as_the_general_arrangement_does(monkeypatch, N):
+    """Triangles crossed by one or two isolines are cut directly (from the order of the
+    isolines' ends around them); sending every triangle through the general exact
+    arrangement instead gives the same polygons."""
+    import core.isoline_mesh as isoline_mesh
+
+    mesh = load_mesh("bumpy.off")
+    field = core.principal_matching(core.power_field(core.FaceTangentBundle(mesh), N).to_raw())
+    res = core.seamless_integration(field, scale=14 / mesh.bounding_box_diagonal, round_singularities=N == 4)
+    handled = []
+    chord_cells = isoline_mesh._chord_cells
+
+    def counting(mesh, triangles, *args):
+        rest = chord_cells(mesh, triangles, *args)
+        handled.append((len(triangles), len(rest)))
+        return rest
+
+    monkeypatch.setattr(isoline_mesh, "_chord_cells", counting)
+    fast = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    given, left = handled[0]
+    assert given > mesh.n_faces / 4 and left < given / 10  # most crossed triangles take the direct cut
+    monkeypatch.setattr(isoline_mesh, "_chord_cells", lambda mesh, triangles, *args: triangles)
+    general = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    assert fast.n_open_regions == general.n_open_regions
+    assert len(fast.faces) == len(general.faces) > 100
+    assert _polygons_by_position(fast) == _polygons_by_position(general)
