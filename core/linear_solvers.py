@@ -103,7 +103,7 @@ class ConstrainedSolver:
         self.A, self.C, self.b, self.d, self.reg = A, C, b, d, reg
         self.n = A.shape[0]
         self.max_pending = max_pending
-        self._factor([], [])
+        self._base = None  # factorized at the first solve, with the variables fixed there
 
     def _factor(self, cols, vals):
         n = self.n
@@ -136,8 +136,8 @@ class ConstrainedSolver:
 
     def solve(self, fixed_cols=(), fixed_vals=()):
         fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)
-        nb = len(self._base)
-        if fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self.max_pending:
+        nb = len(self._base) if self._base is not None else 0
+        if self._base is None or fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self.max_pending:
             self._factor(fixed_cols, fixed_vals)
         else:
             self._rhs[self.n + self.m - nb:] = fixed_vals[:nb]
