@@ -63,7 +63,7 @@ from .power_field import (
     smoothness_energy,
 )
 from .quality import MeshQuality, mesh_quality
-from .remesh import QuadRemesh, curvature_density, quad_remesh
+from .remesh import QuadRemesh, chord_density, curvature_density, quad_remesh
 from .representations import (
     polyvector_to_raw,
     power_to_raw,

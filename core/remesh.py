@@ -207,6 +207,24 @@ def _snap_to_tips(mesh, V, faces, on_boundary, reach):
     return snapped
 
 
+def _smoothed(bundle, values, rounds):
+    """(nF,) float64 per-face values averaged with their neighbours ``rounds`` times."""
+    adj = bundle.adjacency
+    counts = 1 + np.bincount(adj.ravel(), minlength=bundle.n_spaces)
+    for _ in range(rounds):
+        total = values.copy()
+        np.add.at(total, adj[:, 0], values[adj[:, 1]])
+        np.add.at(total, adj[:, 1], values[adj[:, 0]])
+        values = total / counts
+    return values
+
+
+def _keeping_the_count(mesh, density):
+    """The density scaled so that ``sum(A d^2) = sum(A)``: the quad count stays."""
+    area = mesh.face_areas
+    return density / np.sqrt(np.sum(area * density ** 2) / area.sum())
+
+
 def curvature_density(mesh, bundle, adaptive, smoothing=10):
     """(nF,) float64 per-face density multiplier for adaptive quads.
 
@@ -217,19 +235,29 @@ def curvature_density(mesh, bundle, adaptive, smoothing=10):
     if not 0 <= adaptive <= 1:
         raise FieldError("The adaptive density must be between 0 and 1.")
     pc = principal_curvature(bundle)
-    c = np.sqrt(pc.k_max ** 2 + pc.k_min ** 2)
-    adj = bundle.adjacency
-    n = bundle.n_spaces
-    counts = 1 + np.bincount(adj.ravel(), minlength=n)
-    for _ in range(smoothing):
-        total = c.copy()
-        np.add.at(total, adj[:, 0], c[adj[:, 1]])
-        np.add.at(total, adj[:, 1], c[adj[:, 0]])
-        c = total / counts
+    c = _smoothed(bundle, np.sqrt(pc.k_max ** 2 + pc.k_min ** 2), smoothing)
     area = mesh.face_areas
     mean = np.sum(area * c) / area.sum()
-    d = np.clip((np.maximum(c, 1e-12 * mean) / mean) ** adaptive, 0.25, 4.0)
-    return d / np.sqrt(np.sum(area * d ** 2) / area.sum())
+    return _keeping_the_count(mesh, np.clip((np.maximum(c, 1e-12 * mean) / mean) ** adaptive, 0.25, 4.0))
+
+
+def chord_density(bundle, spacing, tolerance, smoothing=10):
+    """(nF,) float64 density multiplier (1 or more, unnormalized) that keeps quads within
+    ``tolerance`` (a length) of a curved surface, or None where none need to be denser.
+
+    A quad of side s across a curvature k (the larger principal curvature, smoothed by
+    ``smoothing`` rounds of averaging with the neighbours) strays from the surface by
+    about k s^2 / 4 (its diagonal, s sqrt 2, as a chord of a circle of radius 1 / k);
+    where that exceeds the tolerance its side shrinks to ``sqrt(4 tolerance / k)``, at
+    most by half. Only triangles smaller than half a quad count: larger ones are flat
+    pieces of the surface, which their estimated curvature is not.
+    """
+    pc = principal_curvature(bundle)
+    k = _smoothed(bundle, np.maximum(np.abs(pc.k_max), np.abs(pc.k_min)), smoothing)
+    density = np.clip(np.sqrt(k * spacing ** 2 / (4 * tolerance)), 1.0, 2.0)
+    side = np.sqrt(4 * bundle.mesh.face_areas / np.sqrt(3))  # of an equilateral triangle of that area
+    density[side > spacing / 2] = 1.0
+    return density if np.any(density > 1) else None
 
 
 def _integrate(field, spacing, align_boundary, density, injective, progress):
@@ -250,7 +278,7 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
 
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
-                injective=True, progress=None):
+                chord_tolerance=0.008, injective=True, progress=None):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     A 4-field is designed and its cones split, integrated seamlessly with the cones on
@@ -282,6 +310,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     adaptive : float in [0, 1]
         How much the quad size follows curvature: 0 uniform, 1 quads shrink in
         proportion to the (smoothed) curvature, at the same total count.
+    chord_tolerance : float or None
+        Quads shrink where, at the target size, they would stray from a curved surface
+        by more than this fraction of the bounding-box diagonal (at most to half their
+        size; the others grow a little to keep the count; None: off). See
+        :func:`chord_density`.
     injective : bool
         Remove fold-overs from the parameterization before meshing (see
         :func:`seamless_integration`); folds make overlapping, non-manifold quads.
@@ -359,6 +392,9 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     t = time.perf_counter()
     report(0.2, "integrating")
     density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
+    denser = chord_density(bundle, spacing, chord_tolerance * mesh.bounding_box_diagonal) if chord_tolerance else None
+    if denser is not None:
+        density = _keeping_the_count(mesh, denser * (1.0 if density is None else density))
     integration, pure = None, False
     for design in designs:
         # +2/4 cones make doublets, +3/4 ones a quad folded onto itself; opposite cones

@@ -182,6 +182,47 @@ def test_adaptive_density_puts_smaller_quads_where_the_surface_bends():
     assert ratios[1] < ratios[0] / 1.5
 
 
+def _spheroid(c, n_lat, n_lon):
+    """TriMesh of the spheroid x^2 + y^2 + (z / c)^2 = 1 from n_lat - 1 rings of n_lon
+    vertices at equal latitude steps, and the two poles."""
+    lat = np.linspace(-np.pi / 2, np.pi / 2, n_lat + 1)[1:-1]
+    lon = np.linspace(0, 2 * np.pi, n_lon, endpoint=False)
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    V = np.c_[(np.cos(la) * np.cos(lo)).ravel(), (np.cos(la) * np.sin(lo)).ravel(), (c * np.sin(la)).ravel()]
+    V = np.r_[V, [[0, 0, -c], [0, 0, c]]]
+    ring = np.arange(n_lon)
+    rows = np.arange(len(lat) - 1)[:, None] * n_lon
+    a, b = (rows + ring).ravel(), (rows + (ring + 1) % n_lon).ravel()
+    F = np.r_[np.c_[a, b, b + n_lon], np.c_[a, b + n_lon, a + n_lon]]
+    south, north, top = len(V) - 2, len(V) - 1, (len(lat) - 1) * n_lon
+    F = np.r_[F, np.c_[np.full(n_lon, south), (ring + 1) % n_lon, ring],
+              np.c_[np.full(n_lon, north), top + ring, top + (ring + 1) % n_lon]]
+    return core.TriMesh(V, F)
+
+
+def test_chord_density_follows_the_curvature_the_mesh_resolves():
+    """On the unit sphere a quad of side 0.2 strays by about 0.2^2 / 4 = 0.01: a tolerance
+    of 0.005 asks for sqrt(2) times the density, 0.02 for none; a coarse sphere's flat
+    triangles ask for none."""
+    fine = core.FaceTangentBundle(_spheroid(1.0, 100, 120))
+    density = core.chord_density(fine, 0.2, 0.005)
+    assert np.percentile(density, 5) > 0.99 * np.sqrt(2) and np.median(density) < 1.01 * np.sqrt(2)
+    assert core.chord_density(fine, 0.2, 0.02) is None
+    assert core.chord_density(core.FaceTangentBundle(_spheroid(1.0, 12, 16)), 0.2, 0.005) is None
+
+
+def test_quads_shrink_where_they_would_stray_from_a_curved_rim():
+    """A flat spheroid's rim bends with radius 0.0225, far tighter than the quads: at the
+    default tolerance the quads there are smaller and stray less from it."""
+    mesh = _spheroid(0.15, 100, 120)
+    distances = []
+    for tolerance in (None, 0.008):
+        result = core.quad_remesh(mesh, 1500, chord_tolerance=tolerance)
+        assert result.pure_quad, result.message
+        distances.append(core.mesh_quality(result.V, result.faces, mesh, samples=20_000).hausdorff_symmetric)
+    assert distances[1] < 0.92 * distances[0]
+
+
 def test_guide_directions_are_followed_by_the_quads():
     from scipy.spatial import cKDTree
 
