@@ -37,12 +37,13 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     V : (n, 3) float; faces : list of index arrays. Hausdorff distances are the largest
     distances from ``samples`` area-uniform points of each surface and from its vertices
     to the nearest point of the other surface (to its nearest vertex or sample when the
-    polygon mesh is not manifold).
+    polygon mesh is not manifold). Quads are measured as split along their shorter
+    diagonal, other polygons as fans from their first vertex.
     """
     V = np.asarray(V, dtype=np.float64)
     faces = [np.asarray(f, dtype=np.int64) for f in faces]
     degrees = np.array([len(f) for f in faces])
-    polygons = PolygonMesh(V, faces)
+    polygons = PolygonMesh(V, _shorter_diagonal_first(V, faces))
     try:
         tri = TriMesh(polygons.V, polygons.F)
         manifold, chi, genus, loops = True, tri.euler_characteristic, tri.genus, len(tri.boundary_loops)
@@ -89,6 +90,22 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         flipped_faces=flipped, manifold=manifold, euler_characteristic=int(chi), genus=int(genus),
         boundary_loops=int(loops),
     )
+
+
+def _shorter_diagonal_first(V, faces):
+    """The polygons with every quad started at an end of its shorter diagonal, so that
+    its fan triangulation splits it there: a bent quad's two splits can stray from a
+    curved surface by noticeably different distances, and which one a fan takes would
+    otherwise depend on where the quad's vertex list happens to start."""
+    out = list(faces)
+    for which, corners in polygons_by_degree(faces):
+        if corners.shape[1] != 4:
+            continue
+        P = V[corners]
+        turn = np.linalg.norm(P[:, 1] - P[:, 3], axis=1) < np.linalg.norm(P[:, 0] - P[:, 2], axis=1)
+        for i in which[turn]:
+            out[i] = np.roll(faces[i], -1)
+    return out
 
 
 def flipped_polygons(V, faces, reference):
