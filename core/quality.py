@@ -37,13 +37,15 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     V : (n, 3) float; faces : list of index arrays. Hausdorff distances are the largest
     distances from ``samples`` area-uniform points of each surface and from its vertices
     to the nearest point of the other surface (to its nearest vertex or sample when the
-    polygon mesh is not manifold). Quads are measured as split along their shorter
-    diagonal, other polygons as fans from their first vertex.
+    polygon mesh is not manifold). Quads are measured as the bilinear patches over their
+    corners (a bent quad's two splits into triangles can stray from a curved surface by
+    distances 10% apart, and which one a fan takes depends on where the quad's vertex
+    list starts), other polygons as fans from their first vertex.
     """
     V = np.asarray(V, dtype=np.float64)
     faces = [np.asarray(f, dtype=np.int64) for f in faces]
     degrees = np.array([len(f) for f in faces])
-    polygons = PolygonMesh(V, _shorter_diagonal_first(V, faces))
+    polygons = PolygonMesh(V, faces)
     try:
         tri = TriMesh(polygons.V, polygons.F)
         manifold, chi, genus, loops = True, tri.euler_characteristic, tri.genus, len(tri.boundary_loops)
@@ -74,10 +76,11 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     diagonal = reference.bounding_box_diagonal
     # the reference's own vertices too: spike tips and corners are where it strays farthest
     ref_points = np.vstack([sample_uniform(reference, samples, seed)[1], reference.V[reference.is_referenced]])
-    own_points = np.vstack([sample_uniform(tri, samples, seed + 1)[1], V]) if tri is not None else V
+    surface = _bilinear_surface(V, faces) if tri is not None else None
+    own_points = np.vstack([sample_uniform(surface, samples, seed + 1)[1], V]) if tri is not None else V
     d_to_ref = np.linalg.norm(own_points - closest_points(reference, own_points), axis=1).max()
     if tri is not None:
-        d_from_ref = np.linalg.norm(ref_points - closest_points(tri, ref_points), axis=1).max()
+        d_from_ref = np.linalg.norm(ref_points - closest_points(surface, ref_points), axis=1).max()
     else:
         d_from_ref = cKDTree(own_points).query(ref_points)[0].max()
     flipped = int(flipped_polygons(V, faces, reference).sum())
@@ -92,20 +95,43 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     )
 
 
-def _shorter_diagonal_first(V, faces):
-    """The polygons with every quad started at an end of its shorter diagonal, so that
-    its fan triangulation splits it there: a bent quad's two splits can stray from a
-    curved surface by noticeably different distances, and which one a fan takes would
-    otherwise depend on where the quad's vertex list happens to start."""
-    out = list(faces)
-    for which, corners in polygons_by_degree(faces):
-        if corners.shape[1] != 4:
-            continue
-        P = V[corners]
-        turn = np.linalg.norm(P[:, 1] - P[:, 3], axis=1) < np.linalg.norm(P[:, 0] - P[:, 2], axis=1)
-        for i in which[turn]:
-            out[i] = np.roll(faces[i], -1)
-    return out
+class _Triangles:
+    """Triangles (V (n, 3) float64, F (m, 3) int64), not necessarily connected, with the
+    attributes that closest-point search and sampling use."""
+
+    def __init__(self, V, F):
+        self.V, self.F = V, F
+        self.n_faces = len(F)
+        P = V[F]
+        self.barycenters = P.mean(axis=1)
+        self.face_areas = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
+
+
+def _bilinear_surface(V, faces, steps=4):
+    """_Triangles of the polygons: every quad as its bilinear patch, in ``steps`` x
+    ``steps`` cells of two triangles (which follow the patch to 1 / steps^2 of its bend);
+    the others as fans from their first vertex."""
+    parts_V, parts_F, count = [], [], 0
+    for _, corners in polygons_by_degree(faces):
+        d = corners.shape[1]
+        if d == 4:
+            s, t = np.meshgrid(np.linspace(0, 1, steps + 1), np.linspace(0, 1, steps + 1), indexing="ij")
+            s, t = s.ravel(), t.ravel()
+            weights = np.c_[(1 - s) * (1 - t), s * (1 - t), s * t, (1 - s) * t]  # (g, 4)
+            points = np.einsum("gc,qcx->qgx", weights, V[corners]).reshape(-1, 3)
+            i, j = np.meshgrid(np.arange(steps), np.arange(steps), indexing="ij")
+            a = (i * (steps + 1) + j).ravel()
+            cell = np.r_[np.c_[a, a + steps + 1, a + steps + 2], np.c_[a, a + steps + 2, a + 1]]
+            base = count + (steps + 1) ** 2 * np.arange(len(corners))
+            parts_V.append(points)
+            parts_F.append((base[:, None, None] + cell[None]).reshape(-1, 3))
+            count += len(points)
+        else:
+            fan = np.stack([np.zeros(d - 2, np.int64), np.arange(1, d - 1), np.arange(2, d)], axis=1)
+            parts_V.append(V[corners].reshape(-1, 3))
+            parts_F.append((count + d * np.arange(len(corners))[:, None, None] + fan[None]).reshape(-1, 3))
+            count += corners.size
+    return _Triangles(np.concatenate(parts_V), np.concatenate(parts_F))
 
 
 def flipped_polygons(V, faces, reference):

@@ -137,42 +137,23 @@ def test_hausdorff_distances_are_point_to_surface():
     assert 0.49 / diagonal < q.hausdorff_symmetric <= 0.5 / diagonal + 1e-12
 
 
-def _cube_sphere(n):
-    """(V, (6 n^2, 4) quads): a cube's faces split n x n, projected onto the unit sphere
-    (its quads are bent, most near the cube's corners), outward."""
-    t = np.linspace(-1, 1, n + 1)
-    V, Q = [], []
-    for axis in range(3):
-        for sign in (-1, 1):
-            a, b = np.meshgrid(t, t, indexing="ij")
-            P = np.zeros((n + 1, n + 1, 3))
-            P[..., axis], P[..., (axis + 1) % 3], P[..., (axis + 2) % 3] = sign, a, b
-            i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-            k = (i * (n + 1) + j).ravel() + len(V) * (n + 1) ** 2
-            q = np.c_[k, k + n + 1, k + n + 2, k + 1]
-            V.append(P.reshape(-1, 3))
-            Q.append(q if sign > 0 else q[:, ::-1])
-    V, Q = np.concatenate(V), np.concatenate(Q)
-    _, first, inverse = np.unique(np.round(V, 9), axis=0, return_index=True, return_inverse=True)
-    V = V[first]
-    return V / np.linalg.norm(V, axis=1, keepdims=True), inverse.ravel()[Q]
-
-
-def test_hausdorff_splits_bent_quads_along_their_shorter_diagonal():
-    """The distance does not depend on which vertex a quad's list starts at, and it is
-    the one of the shorter diagonals: smaller here than along the longer ones."""
-    V, quads = _cube_sphere(4)
-    sphere = _spheroid(1.0, 60, 80)
-    measured = core.mesh_quality(V, list(quads), sphere, samples=5000)
-    assert measured.manifold and measured.euler_characteristic == 2 and measured.flipped_faces == 0
-    assert core.mesh_quality(V, list(np.roll(quads, 1, axis=1)), sphere, samples=5000).hausdorff_symmetric \
-        == measured.hausdorff_symmetric
-    P = V[quads]
-    first = np.linalg.norm(P[:, 0] - P[:, 2], axis=1) >= np.linalg.norm(P[:, 1] - P[:, 3], axis=1)
-    start = np.where(first, 0, 1)[:, None]
-    q = np.take_along_axis(quads, (start + np.arange(4)) % 4, axis=1)  # longer diagonal from corner 0
-    longer = list(q[:, [0, 1, 2]]) + list(q[:, [0, 2, 3]])
-    assert core.mesh_quality(V, longer, sphere, samples=5000).hausdorff_symmetric > 1.05 * measured.hausdorff_symmetric
+def test_hausdorff_measures_quads_as_bilinear_patches():
+    """The saddle z = xy over the unit square is the bilinear patch of its four corners:
+    the quad measures (up to its 4 x 4 tessellation, 1/16 of the bend) no distance from
+    it, either split into two triangles strays by about a quarter at the centre, and where
+    the quad's list starts does not matter."""
+    n = 60
+    t = np.linspace(0, 1, n + 1)
+    x, y = np.meshgrid(t, t, indexing="ij")
+    a = (np.arange(n)[:, None] * (n + 1) + np.arange(n)).ravel()
+    saddle = core.TriMesh(np.c_[x.ravel(), y.ravel(), (x * y).ravel()],
+                          np.r_[np.c_[a, a + n + 1, a + n + 2], np.c_[a, a + n + 2, a + 1]])
+    corners = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 1], [0, 1, 0]], float)
+    quad = core.mesh_quality(corners, [np.arange(4)], saddle, samples=5000)
+    assert quad.hausdorff_symmetric < 0.01
+    assert core.mesh_quality(corners, [np.roll(np.arange(4), 1)], saddle, samples=5000).hausdorff_symmetric < 0.01
+    for split in ([[0, 1, 2], [0, 2, 3]], [[1, 2, 3], [1, 3, 0]]):
+        assert core.mesh_quality(corners, [np.array(f) for f in split], saddle, samples=5000).hausdorff_symmetric > 0.1
 
 
 def _quad_centres_and_areas(result):
