@@ -249,12 +249,13 @@ def chord_density(bundle, spacing, tolerance, smoothing=10):
     ``smoothing`` rounds of averaging with the neighbours) strays from the surface by
     about k s^2 / 4 (its diagonal, s sqrt 2, as a chord of a circle of radius 1 / k);
     where that exceeds the tolerance its side shrinks to ``sqrt(4 tolerance / k)``, at
-    most by half. Only triangles smaller than half a quad count: larger ones are flat
-    pieces of the surface, which their estimated curvature is not.
+    most by a third (more makes a grid that rounds less readily onto the integers). Only
+    triangles smaller than half a quad count: larger ones are flat pieces of the surface,
+    which their estimated curvature is not.
     """
     pc = principal_curvature(bundle)
     k = _smoothed(bundle, np.maximum(np.abs(pc.k_max), np.abs(pc.k_min)), smoothing)
-    density = np.clip(np.sqrt(k * spacing ** 2 / (4 * tolerance)), 1.0, 2.0)
+    density = np.clip(np.sqrt(k * spacing ** 2 / (4 * tolerance)), 1.0, 1.5)
     side = np.sqrt(4 * bundle.mesh.face_areas / np.sqrt(3))  # of an equilateral triangle of that area
     density[side > spacing / 2] = 1.0
     return density if np.any(density > 1) else None
@@ -312,8 +313,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         proportion to the (smoothed) curvature, at the same total count.
     chord_tolerance : float or None
         Quads shrink where, at the target size, they would stray from a curved surface
-        by more than this fraction of the bounding-box diagonal (at most to half their
-        size; the others grow a little to keep the count; None: off). See
+        by more than this fraction of the bounding-box diagonal (at most to two thirds of
+        their size; the others grow a little to keep the count; None: off). See
         :func:`chord_density`.
     injective : bool
         Remove fold-overs from the parameterization before meshing (see

@@ -28,6 +28,7 @@ from .trimesh import TriMesh
 
 _STIFF_RADIUS = 0.5  # grid spacings around a cone whose fan turns wrongly after rounding
 _STIFFNESS = 100.0  # their weight in the fitting energy, against 1 elsewhere
+_LOCAL_RADIUS = 6.0  # grid spacings around them within which the map is then solved again
 
 
 def sign_symmetry(N):
@@ -252,6 +253,22 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
     return x, solves, unroundable, fixed_cols
 
 
+def _solve_for(A, C, b, x, free, reg):
+    """x ((n,) float64) with the variables ``free`` ((k,) int64) solved again for
+    min y^T A y / 2 - b^T y subject to C y = 0, every other variable held at its value."""
+    is_free = np.zeros(len(x), dtype=bool)
+    is_free[free] = True
+    A_rows = A[free]
+    C = sp.csc_matrix(C)
+    C_free, C_held = C[:, free], C[:, ~is_free]
+    rows = np.flatnonzero(np.diff(C_free.tocsr().indptr) > 0)
+    system = ConstrainedSolver(A_rows[:, free], C_free[rows], b[free] - A_rows[:, ~is_free] @ x[~is_free],
+                               -(C_held[rows] @ x[~is_free]), reg)
+    x = x.copy()
+    x[free] = system.solve()
+    return x
+
+
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
                          rounding="batch", groups=None, lengths=False, density=None, injective=False,
                          boundary_isolines=False, progress=None):
@@ -285,8 +302,9 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         (translations, rounded values and seam conditions kept exactly) until every face
         turns counter-clockwise (:func:`untangle`). Before that, the faces within half a
         grid spacing of a cone whose fan turns by the wrong angle after rounding are made
-        100 times stiffer and the map is solved again with the same integers: the cone
-        then moves a disc instead of stretching a fan that is small on a fine mesh.
+        100 times stiffer and the map is solved again with the same integers, within
+        three grid spacings of those cones (the rest stays): the cone then moves a disc
+        instead of stretching a fan that is small on a fine mesh.
         ``flipped`` in the result counts the faces where that could not be done (0 on
         success). Needs n >= 2 functions.
     boundary_isolines : bool
@@ -417,6 +435,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     solves = 1
     unroundable, fixed = [], []
     singular_vars = np.zeros(0, dtype=np.int64)
+    held = np.zeros(0, dtype=np.int64)  # rounded values the stiffened solve keeps
     boundary_vars = np.unique(np.r_[boundary[:, 0], boundary[:, 1]] * n + np.r_[boundary[:, 2], boundary[:, 2]])
     if integral:
         # Singular values first: (I - Q) f = tau makes them half-integral for some integer
@@ -471,15 +490,20 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                 distance = cKDTree(mesh.V[wrong]).query(mesh.barycenters)[0]
                 fit_masses = bundle.masses * np.where(distance < _STIFF_RADIUS / scale, _STIFFNESS, 1.0)
                 A_full, b_full, reg = fitting(fit_masses)
-                system = ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
-                # every rounded value stays (some were only implied by the others)
+                # every rounded value stays (some were only implied by the others), and
+                # so does everything further than _LOCAL_RADIUS from these cones
                 held = np.unique(np.concatenate(stages))
-                held = held[(np.abs(x[held] - np.rint(x[held])) < 1e-9) & ~np.isin(held, unroundable)]
-                x = system.solve(held, np.rint(x[held]))
+                held = held[(np.abs(x[held] - np.rint(x[held])) < 1e-6) & ~np.isin(held, unroundable)]
+                x[held] = np.rint(x[held])
+                near = distance < _LOCAL_RADIUS / scale
+                outside = np.bincount(cut.F[~near].ravel(), minlength=nVc) > 0
+                inside = np.flatnonzero((np.bincount(cut.F[near].ravel(), minlength=nVc) > 0) & ~outside)
+                free = np.setdiff1d((inside[:, None] * n + np.arange(n)).ravel(), held)
+                x = _solve_for(A_full, base_C, b_full, x, free, reg)
                 solves += 1
     if injective:
         target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
-        keep_fixed = np.r_[np.asarray(fixed, dtype=np.int64), n_f_vars + np.arange(k_cut * n)]
+        keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, n_f_vars + np.arange(k_cut * n)])
         x, _ = untangle(A_full, b_full, base_C, x, keep_fixed, cut.F, n, gx, gy, target,
                         fit_masses, winding, progress=progress)
     f = x[:n_f_vars].reshape(nVc, n)
