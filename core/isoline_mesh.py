@@ -230,7 +230,7 @@ class _Points:
         self.count = nV
         self.keys = {}  # (edge, num, den) or (face, n0, d0, n1, d1) -> id, for the general path
         self._new_face, self._new_bary = [], []
-        self.edge_of = None
+        self._edge_points = None  # (unique (edge, num, den) rows, their ids)
 
     def add_edge_points(self, edge, num, den, face, bary):
         """Ids of points on mesh edges, (k,) int64 edge, (k,) int64 num / den (den > 0, lowest
@@ -241,14 +241,14 @@ class _Points:
         self.count += len(unique)
         self.faces.append(face[first])
         self.barys.append(bary[first])
-        self._unique_edge_points = (unique, ids)
+        self._edge_points = (unique, ids)
         return ids[inverse.ravel()]
 
     def share_edge_points(self, edges):
         """Make the edge points on the given mesh edges known to :meth:`point_id`."""
-        if not hasattr(self, "_unique_edge_points"):
+        if self._edge_points is None:
             return
-        unique, ids = self._unique_edge_points
+        unique, ids = self._edge_points
         keep = np.isin(unique[:, 0], edges)
         self.keys.update(zip(map(tuple, unique[keep].tolist()), ids[keep].tolist()))
 
@@ -380,11 +380,9 @@ def _chord_cells(mesh, triangles, g_float, g_exact, levels, D, points, cells):
         close = (np.floor(a) == np.floor(b)) & (np.abs(a - b) < _APART)
         bad[line_tri[two[close]]] = True
     keep_line = ~bad[line_tri]
-    ids = points.add_edge_points(np.r_[eP, eQ][np.r_[keep_line, keep_line]],
-                                 np.r_[nP, nQ][np.r_[keep_line, keep_line]],
-                                 np.r_[dP, dQ][np.r_[keep_line, keep_line]],
-                                 np.r_[t, t][np.r_[keep_line, keep_line]],
-                                 np.r_[bP, bQ][np.r_[keep_line, keep_line]])
+    both = np.r_[keep_line, keep_line]
+    ids = points.add_edge_points(np.r_[eP, eQ][both], np.r_[nP, nQ][both], np.r_[dP, dQ][both],
+                                 np.r_[t, t][both], np.r_[bP, bQ][both])
     P = np.full(len(t), -1, dtype=np.int64)
     Q = np.full(len(t), -1, dtype=np.int64)
     P[keep_line], Q[keep_line] = np.split(ids, 2)
@@ -420,11 +418,10 @@ def _two_chord_cells(mesh, t, chords, points, cells):
 
     The perimeter position of a point is k + w on the edge from corner k to k + 1, at
     weight w of corner k + 1. Cells are walked with the cell on the left of every edge."""
-    perimeter = [(float(k), int(mesh.F[t, k]), None) for k in range(3)]
-    for c, (P, Q, pos_p, pos_q, _, _) in enumerate(chords):
-        perimeter += [(pos_p, P, c), (pos_q, Q, c)]
-    perimeter.sort()
-    order = [p for _, p, _ in perimeter]
+    perimeter = [(float(k), int(mesh.F[t, k])) for k in range(3)]
+    for P, Q, pos_p, pos_q, _, _ in chords:
+        perimeter += [(pos_p, P), (pos_q, Q)]
+    order = [p for _, p in sorted(perimeter)]
     index = {p: i for i, p in enumerate(order)}
     (Pa, Qa, pa, qa, ga, la), (Pb, Qb, pb, qb, gb, lb) = chords
 
@@ -466,8 +463,8 @@ def _two_chord_cells(mesh, t, chords, points, cells):
         loop = []
         while (a, b) not in used:
             used.add((a, b))
-            iso = not (index.get(a, -1) >= 0 and index.get(b, -2) == (index.get(a, -1) + 1) % len(order))
-            loop.append((a, b, iso))
+            on_perimeter = a in index and b in index and index[b] == (index[a] + 1) % len(order)
+            loop.append((a, b, not on_perimeter))
             a, b = b, turn(a, b)
         cells.add_cell(loop)
 
