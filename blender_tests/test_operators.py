@@ -521,6 +521,28 @@ def test_quad_remesh_with_symmetry_guides_and_adaptive_density(core):
         run(bpy.ops.directional.quad_remesh, ob, target_faces=800, symmetry='Z')
 
 
+def test_quad_remesh_surface_tolerance_makes_quads_follow_a_tight_rim(core):
+    """A UV sphere flattened to a disc with a rim of radius 0.0225: at the default
+    tolerance the quads stray less from the rim than with the tolerance off."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=120, ring_count=100, radius=1.0)
+    ob = bpy.context.active_object
+    co = np.empty(3 * len(ob.data.vertices))
+    ob.data.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3) * [1.0, 1.0, 0.15]
+    ob.data.vertices.foreach_set("co", co.ravel())
+    ob.data.update()
+    V, T, _ = arrays(ob)
+    disc = core.TriMesh(V, T)
+    distances = []
+    for tolerance in (0.0, 0.8):
+        assert run(bpy.ops.directional.quad_remesh, ob, target_faces=1500, tolerance=tolerance) == {'FINISHED'}
+        (quads,) = _results(ob, "quad_remesh")
+        Vq, _, _ = arrays(quads)
+        polygons = [np.array(p.vertices) for p in quads.data.polygons]
+        distances.append(core.mesh_quality(Vq, polygons, disc, samples=20_000).hausdorff_symmetric)
+    assert distances[1] < 0.92 * distances[0]
+
+
 def _uv_folds(me):
     """Triangles of the mesh whose 'Directional Seamless' UVs turn clockwise or collapse."""
     uv = np.empty(2 * len(me.loops), np.float32)

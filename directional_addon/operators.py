@@ -685,6 +685,10 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     injective: BoolProperty(name="No Fold-Overs", description="Remove fold-overs from the parameterization "
                                                               "before meshing (they make overlapping quads)",
                             default=True)
+    tolerance: FloatProperty(name="Surface Tolerance",
+                             description="Make quads smaller (down to two thirds) where they would stray further "
+                                         "than this from a curved surface, in % of the object's size (0: off)",
+                             default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE')
     symmetry: DESIGN_PROPERTIES["symmetry"]
     align_strokes: DESIGN_PROPERTIES["align_strokes"]
     guide_object: DESIGN_PROPERTIES["guide_object"]
@@ -708,7 +712,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         options = dict(sharp_angle=self.sharp_angle if self.use_sharp else None, align_boundary=self.align_boundary,
                        curvature_weight=self.curvature_weight, feature_edges=features, guide_faces=guide_faces,
                        guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive,
-                       injective=self.injective)
+                       chord_tolerance=self.tolerance / 100 or None, injective=self.injective)
         target = self.target_faces
 
         def work(progress):

@@ -91,6 +91,11 @@ class DirectionalSettings(bpy.types.PropertyGroup):
     remesh_adaptive: FloatProperty(name="Adaptive Density",
                                    description="How much smaller the quads get where the surface bends (0: uniform)",
                                    default=0.0, min=0.0, max=1.0, subtype='FACTOR')
+    remesh_tolerance: FloatProperty(name="Surface Tolerance",
+                                    description="Make quads smaller (down to two thirds) where they would stray "
+                                                "further than this from a curved surface, in % of the object's size "
+                                                "(0: off)",
+                                    default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE')
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
     streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",
