@@ -80,23 +80,27 @@ def _exact_values(integration, mesh, singular_vertices, resolution):
         raise FieldError("Meshing needs a fully seamless integration (integer translations).")
     # links between cut vertices across every cut edge: f(w_g) = A f(w_f) + A tau, A = Q^-1
     links = {}
-    combed_shift = integration.cut_matching
-    for i, e in enumerate(integration.cut_edges):
-        m = int(combed_shift[i])
+    transition = {}  # shift -> (Q, A = Q^-1), integer matrices
+    for m in np.unique(integration.cut_matching).tolist():
         P = np.zeros((N, N))
         P[np.arange(N), (np.arange(N) + m) % N] = 1.0
         Q = np.rint(U_pinv @ P @ U).astype(np.int64)
-        A = np.rint(np.linalg.inv(Q)).astype(np.int64)
+        transition[m] = (Q, np.rint(np.linalg.inv(Q)).astype(np.int64))
+    edges = np.asarray(integration.cut_edges, dtype=np.int64)
+    f_face, g_face = mesh.EF[edges, 0], mesh.EF[edges, 1]
+    ends = []
+    for end in (0, 1):
+        p = mesh.EV[edges, end]
+        ends.append((cut.F[f_face, np.argmax(mesh.F[f_face] == p[:, None], axis=1)],
+                     cut.F[g_face, np.argmax(mesh.F[g_face] == p[:, None], axis=1)]))
+    for i, m in enumerate(integration.cut_matching.tolist()):
+        Q, A = transition[m]
         t = A @ tau[i]
-        f_face, g_face = mesh.EF[e]
-        for p in mesh.EV[e]:
-            wf = cut.F[f_face, list(mesh.F[f_face]).index(p)]
-            wg = cut.F[g_face, list(mesh.F[g_face]).index(p)]
+        for wf, wg in ((int(ends[0][0][i]), int(ends[0][1][i])), (int(ends[1][0][i]), int(ends[1][1][i]))):
             if wf == wg:
                 continue
-            Ainv = Q  # the inverse of A = Q^-1
             links.setdefault(wf, []).append((wg, A, t))
-            links.setdefault(wg, []).append((wf, Ainv, -(Ainv @ t)))
+            links.setdefault(wg, []).append((wf, Q, -(Q @ t)))  # Q is the inverse of A
     scale = 1 << resolution
     values = [None] * len(cut.V)
     singular = set(int(v) for v in singular_vertices)
