@@ -312,9 +312,10 @@ class _CellEdges:
             self.iso.append(iso)
 
     def arrays(self):
-        self.blocks.append((np.asarray(self.cell, dtype=np.int64), np.asarray(self.u, dtype=np.int64),
-                            np.asarray(self.v, dtype=np.int64), np.asarray(self.iso, dtype=bool)))
-        return tuple(np.concatenate(parts) for parts in zip(*self.blocks))
+        """(cell, u, v) (k,) int64 and iso (k,) bool over every cell edge recorded."""
+        cells = (np.asarray(self.cell, dtype=np.int64), np.asarray(self.u, dtype=np.int64),
+                 np.asarray(self.v, dtype=np.int64), np.asarray(self.iso, dtype=bool))
+        return tuple(np.concatenate(parts) for parts in zip(*self.blocks, cells))
 
 
 def _plain_cells(mesh, triangles, cells):

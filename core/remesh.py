@@ -133,7 +133,8 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
     neighbours (where its angle is right, Thales), each vertex goes ``step`` of the way to
     the mean of its corners' aims and back onto the input surface, ``rounds`` times.
     ``held`` (n,) bool vertices stay."""
-    quads = np.array([f for f in faces if len(f) == 4], dtype=np.int64).reshape(-1, 4)
+    by_degree = {corners.shape[1]: corners for _, corners in polygons_by_degree(faces)}
+    quads = by_degree.get(4, np.zeros((0, 4), dtype=np.int64))
     V = np.array(V, dtype=np.float64)
     if not len(quads):
         return V

@@ -303,7 +303,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         turns counter-clockwise (:func:`untangle`). Before that, the faces within half a
         grid spacing of a cone whose fan turns by the wrong angle after rounding are made
         100 times stiffer and the map is solved again with the same integers, within
-        three grid spacings of those cones (the rest stays): the cone then moves a disc
+        six grid spacings of those cones (the rest stays): the cone then moves a disc
         instead of stretching a fan that is small on a fine mesh.
         ``flipped`` in the result counts the faces where that could not be done (0 on
         success). Needs n >= 2 functions.
