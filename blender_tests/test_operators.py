@@ -543,6 +543,25 @@ def test_quad_remesh_surface_tolerance_makes_quads_follow_a_tight_rim(core):
     assert distances[1] < 0.92 * distances[0]
 
 
+def test_quad_remesh_fits_the_surface_unless_asked_not_to(core):
+    """On a UV sphere, fitted quads (the default) stray from it less than quads with their
+    corners on it; unfitted, every vertex lies on the sphere's facets."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32, radius=1.0)
+    ob = bpy.context.active_object
+    V, T, _ = arrays(ob)
+    sphere = core.TriMesh(V, T)
+    distances, radii = [], []
+    for fit in (False, True):
+        assert run(bpy.ops.directional.quad_remesh, ob, target_faces=400, fit_surface=fit) == {'FINISHED'}
+        (quads,) = _results(ob, "quad_remesh")
+        Vq, _, _ = arrays(quads)
+        polygons = [np.array(p.vertices) for p in quads.data.polygons]
+        distances.append(core.mesh_quality(Vq, polygons, sphere, samples=20_000).hausdorff_symmetric)
+        radii.append(np.linalg.norm(Vq, axis=1))
+    assert distances[1] < 0.7 * distances[0]
+    assert radii[0].max() < 1 + 1e-6 and radii[1].max() > 1.001
+
+
 def _uv_folds(me):
     """Triangles of the mesh whose 'Directional Seamless' UVs turn clockwise or collapse."""
     uv = np.empty(2 * len(me.loops), np.float32)

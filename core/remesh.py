@@ -278,15 +278,45 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     return None, False
 
 
+def _fit_to_surface(mesh, V, faces, held):
+    """(n, 3) float64 vertices moved off the input surface so that the polygons follow it
+    as closely in their middles as at their corners: every vertex moves against half the
+    mean offset from the surface of the centroids of the polygons around it. A polygon's
+    middle sags below a convex surface by its bend when its corners lie on it; fitted, the
+    corners lie above by half as much and the middle below by the other half, the least
+    largest distance where the surface bends alike around. ``held`` (n,) bool vertices
+    stay; moves that turn a polygon over are taken back."""
+    if not len(faces):
+        return V
+    ids = np.concatenate([np.asarray(f, dtype=np.int64) for f in faces])
+    owner = np.repeat(np.arange(len(faces)), [len(f) for f in faces])
+    centroids = np.zeros((len(faces), 3))
+    np.add.at(centroids, owner, V[ids])
+    centroids /= np.bincount(owner, minlength=len(faces))[:, None]
+    sag = centroids - closest_points(mesh, centroids)
+    offset = np.zeros_like(V)
+    np.add.at(offset, ids, sag[owner])
+    fitted = V - 0.5 * offset / np.maximum(np.bincount(ids, minlength=len(V)), 1)[:, None]
+    fitted[held] = V[held]
+    for _ in range(4):  # each round takes back the moves around the polygons turned over
+        turned = np.flatnonzero(flipped_polygons(fitted, faces, mesh))
+        if not len(turned):
+            break
+        back = np.unique(np.concatenate([faces[i] for i in turned]))
+        fitted[back] = V[back]
+    return fitted
+
+
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
-                chord_tolerance=0.008, injective=True, progress=None):
+                chord_tolerance=0.008, fit_surface=True, injective=True, progress=None):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     A 4-field is designed and its cones split, integrated seamlessly with the cones on
     grid points and meshed along the integer isolines. Then output vertices move onto the
     input's spike tips near them, the quads are squared up on the surface (vertices on the
-    boundary and near creases and tips stay), and those bent over spikes straightened.
+    boundary and near creases and tips stay), those bent over spikes straightened, and
+    the vertices fitted to the surface (``fit_surface``).
 
     Parameters
     ----------
@@ -317,6 +347,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         by more than this fraction of the bounding-box diagonal (at most to two thirds of
         their size; the others grow a little to keep the count; None: off). See
         :func:`chord_density`.
+    fit_surface : bool
+        Place the vertices slightly off the input surface, on its convex side, so that
+        the quads' middles stray from it no more than their corners (about half the
+        distance of quads with their corners on it where it is curved; spike tips and the
+        boundary stay where they are; see :func:`_fit_to_surface`). False: every vertex on the surface.
     injective : bool
         Remove fold-overs from the parameterization before meshing (see
         :func:`seamless_integration`); folds make overlapping, non-manifold quads.
@@ -421,6 +456,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     V = _snap_to_tips(mesh, polygons.V, polygons.faces, on_boundary, _SNAP_REACH * spacing)
     held = _held_vertices(mesh, V, on_boundary, creases, _HOLD_NEAR_SHARP * spacing, spacing)
     V = _unbend(mesh, _square_up(mesh, V, polygons.faces, held), polygons.faces, edges, on_boundary)
+    if fit_surface:
+        tips = mesh.V[(mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex]
+        on_tip = cKDTree(tips).query(V)[0] == 0 if len(tips) else np.zeros(len(V), dtype=bool)
+        V = _fit_to_surface(mesh, V, polygons.faces, on_tip | on_boundary)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

@@ -689,6 +689,11 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
                              description="Make quads smaller (down to two thirds) where they would stray further "
                                          "than this from a curved surface, in % of the object's size (0: off)",
                              default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE')
+    fit_surface: BoolProperty(name="Fit Surface",
+                              description="Place vertices slightly off the surface, on its outer side where it is "
+                                          "convex, so that the quads' middles stray no further than their corners "
+                                          "(off: every vertex on the surface)",
+                              default=True)
     symmetry: DESIGN_PROPERTIES["symmetry"]
     align_strokes: DESIGN_PROPERTIES["align_strokes"]
     guide_object: DESIGN_PROPERTIES["guide_object"]
@@ -712,7 +717,8 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         options = dict(sharp_angle=self.sharp_angle if self.use_sharp else None, align_boundary=self.align_boundary,
                        curvature_weight=self.curvature_weight, feature_edges=features, guide_faces=guide_faces,
                        guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive,
-                       chord_tolerance=self.tolerance / 100 or None, injective=self.injective)
+                       chord_tolerance=self.tolerance / 100 or None, fit_surface=self.fit_surface,
+                       injective=self.injective)
         target = self.target_faces
 
         def work(progress):

@@ -96,6 +96,11 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                                                 "further than this from a curved surface, in % of the object's size "
                                                 "(0: off)",
                                     default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE')
+    remesh_fit_surface: BoolProperty(name="Fit Surface",
+                                     description="Place vertices slightly off the surface, on its outer side where "
+                                                 "it is convex, so that the quads' middles stray no further than "
+                                                 "their corners (off: every vertex on the surface)",
+                                     default=True)
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
     streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",

@@ -13,7 +13,7 @@ from conftest import load_mesh
                                           ("spherers.obj", 800), ("torus.obj", 600), ("rocker-arm1250.off", 1500)])
 def test_pure_quad_remesh_of_closed_meshes(name, target):
     mesh = load_mesh(name)
-    result = core.quad_remesh(mesh, target)
+    result = core.quad_remesh(mesh, target, fit_surface=False)
     assert result.pure_quad, result.message
     quality = core.mesh_quality(result.V, result.faces, mesh, samples=40_000)
     assert quality.quad_fraction == 1.0
@@ -22,7 +22,7 @@ def test_pure_quad_remesh_of_closed_meshes(name, target):
     assert quality.flipped_faces == 0
     assert quality.hausdorff_symmetric < 0.02
     assert 0.5 * target < len(result.faces) < 1.5 * target
-    # vertices lie on the input surface: each on the plane of an input triangle
+    # unfitted, vertices lie on the input surface: each on the plane of an input triangle
     from scipy.spatial import cKDTree
 
     _, near = cKDTree(mesh.barycenters).query(result.V, k=min(64, mesh.n_faces))
@@ -240,6 +240,25 @@ def test_quads_shrink_where_they_would_stray_from_a_curved_rim():
         assert result.pure_quad, result.message
         distances.append(core.mesh_quality(result.V, result.faces, mesh, samples=20_000).hausdorff_symmetric)
     assert distances[1] < 0.92 * distances[0]
+
+
+def test_fitted_quads_straddle_the_surface_and_stray_half_as_far():
+    """On a sphere, quads with their corners on it sag inside by their bend; fitted, the
+    corners lie outside and the centres inside, and the largest distance is about half."""
+    mesh = _spheroid(1.0, 60, 72)
+    results = [core.quad_remesh(mesh, 300, fit_surface=fit) for fit in (False, True)]
+    on, fitted = (core.mesh_quality(r.V, r.faces, mesh, samples=20_000) for r in results)
+    assert all(r.pure_quad for r in results) and fitted.flipped_faces == 0
+    assert fitted.hausdorff_symmetric < 0.6 * on.hausdorff_symmetric
+
+    def outside(points):  # signed distance to the input, along its normal
+        faces = core.quality._closest_faces(mesh, points)
+        return np.einsum("ij,ij->i", points - core.quality.closest_points(mesh, points), mesh.face_normals[faces])
+
+    V = results[1].V
+    assert outside(V).min() > 0
+    assert np.mean(outside(np.array([V[f].mean(axis=0) for f in results[1].faces])) < 0) > 0.95
+    assert np.abs(outside(results[0].V)).max() < 1e-9  # unfitted: on the surface
 
 
 def test_guide_directions_are_followed_by_the_quads():
