@@ -26,6 +26,9 @@ _CANCEL = 0.5  # grid spacings
 _FIRM = 1e3  # alignment weight that stands for "exactly" among soft ones
 _HOLD_NEAR_SHARP = 0.25  # grid spacings: squaring leaves vertices this near sharp edges alone
 _TIP_DEFECT = 0.5  # radians of angle defect within a grid spacing that make a tip squaring keeps
+_SMOOTH_REACH = 1.0  # grid spacings from creases within which the later squaring rounds hold vertices
+_SMOOTH_DEFECT = 0.1  # radians of angle defect within a grid spacing that the later rounds keep
+_SMOOTH_ROUNDS = 8  # later squaring rounds, away from creases and curved spots
 _SNAP_DEFECT = 1.0  # radians: input vertices this sharp keep an output vertex on them
 _SNAP_REACH = 0.75  # grid spacings an output vertex may move to reach a tip
 _MAX_TURN = np.radians(20)  # across one edge, beyond which soft feature alignment is dropped
@@ -158,16 +161,17 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
     return V
 
 
-def _held_vertices(mesh, V, on_boundary, sharp, reach, tip_reach):
+def _held_vertices(mesh, V, on_boundary, sharp, reach, tip_reach, tip_defect):
     """(n,) bool output vertices that squaring must not move: on the output's boundary
     (``on_boundary``), within ``reach`` of a crease (``sharp`` (nE,) bool input edges), or
-    where the input's inner vertices within ``tip_reach`` hold more than 0.5 rad of angle
-    defect together (a tip or a saddle curved tightly against the grid)."""
+    where the input's inner vertices within ``tip_reach`` hold more than ``tip_defect``
+    radians of angle defect together (a tip or a saddle curved tightly against the
+    grid)."""
     held = on_boundary.copy()
     inner = np.flatnonzero(~mesh.is_boundary_vertex)
     pairs = cKDTree(V).sparse_distance_matrix(cKDTree(mesh.V[inner]), tip_reach, output_type="coo_matrix")
     curvature = np.bincount(pairs.row, mesh.angle_defects[inner[pairs.col]], minlength=len(V))
-    held |= np.abs(curvature) > _TIP_DEFECT
+    held |= np.abs(curvature) > tip_defect
     if sharp.any():
         a, b = mesh.V[mesh.EV[sharp, 0]], mesh.V[mesh.EV[sharp, 1]]
         samples = np.ceil(np.linalg.norm(b - a, axis=1) / (0.2 * reach)).astype(np.int64) + 1
@@ -454,8 +458,12 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     creases = (exact & ~mesh.is_boundary_edge) | detected
     edges, on_boundary = _polygon_edges(len(polygons.V), polygons.faces)
     V = _snap_to_tips(mesh, polygons.V, polygons.faces, on_boundary, _SNAP_REACH * spacing)
-    held = _held_vertices(mesh, V, on_boundary, creases, _HOLD_NEAR_SHARP * spacing, spacing)
-    V = _unbend(mesh, _square_up(mesh, V, polygons.faces, held), polygons.faces, edges, on_boundary)
+    held = _held_vertices(mesh, V, on_boundary, creases, _HOLD_NEAR_SHARP * spacing, spacing, _TIP_DEFECT)
+    V = _square_up(mesh, V, polygons.faces, held)
+    # away from creases and curved spots, squaring goes on: smooth parts take longer
+    held = _held_vertices(mesh, V, on_boundary, creases, _SMOOTH_REACH * spacing, spacing, _SMOOTH_DEFECT)
+    V = _square_up(mesh, V, polygons.faces, held, rounds=_SMOOTH_ROUNDS)
+    V = _unbend(mesh, V, polygons.faces, edges, on_boundary)
     if fit_surface:
         tips = mesh.V[(mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex]
         on_tip = cKDTree(tips).query(V)[0] == 0 if len(tips) else np.zeros(len(V), dtype=bool)

@@ -318,6 +318,20 @@ def test_open_meshes_remesh_to_pure_quads_with_the_boundary_on_isolines(name, ta
     assert distance.max() < 1e-9 * mesh.bounding_box_diagonal
 
 
+def test_smooth_parts_are_squared_longer(monkeypatch):
+    """Away from creases and curved spots squaring goes on for more rounds: on spherers
+    (smooth, no creases) the corners come closer to right angles, and the quads stray no
+    further from the surface."""
+    mesh = load_mesh("spherers.obj")
+    longer = core.quad_remesh(mesh, 3000)
+    monkeypatch.setattr(core.remesh, "_SMOOTH_ROUNDS", 0)
+    shorter = core.quad_remesh(mesh, 3000)
+    longer_q, shorter_q = (core.mesh_quality(r.V, r.faces, mesh, samples=20_000) for r in (longer, shorter))
+    assert longer_q.mean_angle_deviation < 0.95 * shorter_q.mean_angle_deviation
+    assert longer_q.hausdorff_symmetric < 1.05 * shorter_q.hausdorff_symmetric
+    assert longer_q.flipped_faces == 0
+
+
 def test_squaring_straightens_corners_and_keeps_vertices_on_the_surface():
     # a 10 x 10 grid of unit squares, its inner vertices jittered in its plane
     n = 10
