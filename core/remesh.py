@@ -460,8 +460,12 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     V = _snap_to_tips(mesh, polygons.V, polygons.faces, on_boundary, _SNAP_REACH * spacing)
     held = _held_vertices(mesh, V, on_boundary, creases, _HOLD_NEAR_SHARP * spacing, spacing, _TIP_DEFECT)
     V = _square_up(mesh, V, polygons.faces, held)
-    # away from creases and curved spots, squaring goes on: smooth parts take longer
+    # away from creases and curved spots squaring goes on (smooth parts take longer),
     held = _held_vertices(mesh, V, on_boundary, creases, _SMOOTH_REACH * spacing, spacing, _SMOOTH_DEFECT)
+    # and so do the irregular vertices and their neighbours, whose corners are not right
+    irregular = (np.bincount(edges.ravel(), minlength=len(V)) != 4) & ~on_boundary
+    held |= irregular
+    held[edges[irregular[edges[:, 0]], 1]] = held[edges[irregular[edges[:, 1]], 0]] = True
     V = _square_up(mesh, V, polygons.faces, held, rounds=_SMOOTH_ROUNDS)
     V = _unbend(mesh, V, polygons.faces, edges, on_boundary)
     if fit_surface:
