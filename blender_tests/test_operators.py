@@ -543,6 +543,20 @@ def test_quad_remesh_surface_tolerance_makes_quads_follow_a_tight_rim(core):
     assert distances[1] < 0.92 * distances[0]
 
 
+def test_quad_remesh_keeps_the_quads_around_irregular_vertices_convex(core):
+    """Squaring pulls corners towards right angles; next to a valence-3 vertex of a UV
+    sphere that used to fold quads (min scaled Jacobian below zero)."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32, radius=1.0)
+    ob = bpy.context.active_object
+    V, T, _ = arrays(ob)
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=3000) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    Vq, _, _ = arrays(quads)
+    polygons = [np.array(p.vertices) for p in quads.data.polygons]
+    quality = core.mesh_quality(Vq, polygons, core.TriMesh(V, T), samples=1000)
+    assert quality.quad_fraction == 1.0 and quality.min_scaled_jacobian > 0.25, quality.min_scaled_jacobian
+
+
 def test_quad_remesh_fits_the_surface_unless_asked_not_to(core):
     """On a UV sphere, fitted quads (the default) stray from it less than quads with their
     corners on it; unfitted, every vertex lies on the sphere's facets."""
