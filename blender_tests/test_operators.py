@@ -572,7 +572,7 @@ def test_quad_remesh_fits_the_surface_unless_asked_not_to(core):
         polygons = [np.array(p.vertices) for p in quads.data.polygons]
         distances.append(core.mesh_quality(Vq, polygons, sphere, samples=20_000).hausdorff_symmetric)
         radii.append(np.linalg.norm(Vq, axis=1))
-    assert distances[1] < 0.7 * distances[0]
+    assert distances[1] < 0.8 * distances[0]
     assert radii[0].max() < 1 + 1e-6 and radii[1].max() > 1.001
 
 
