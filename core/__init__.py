@@ -61,6 +61,7 @@ from .power_field import (
     power_field,
     rayleigh_quotient,
     smoothness_energy,
+    unit_power_field,
 )
 from .quality import MeshQuality, mesh_quality
 from .remesh import QuadRemesh, chord_density, curvature_density, quad_remesh

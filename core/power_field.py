@@ -210,3 +210,34 @@ def power_field(bundle, N, spaces=(), vectors=None, hard=True, weights=None, smo
     CartesianField of kind "power".
     """
     return PowerFieldSolver(bundle, N, spaces, hard, weights, smoothness, groups).solve(vectors)
+
+
+def unit_power_field(field, time, iterations=40):
+    """The power field ``field`` relaxed towards a smooth field of unit length.
+
+    The smallest eigenvector of :func:`power_field` minimises the energy per unit
+    ``sum(M |y|^2)``, which lets its magnitude fade: its cones gather where it is small
+    (a UV sphere with its triangles' diagonals all one way gets 7 of its 8 cones near one
+    pole). Alternating a heat-flow step ``(M + time L) y' = M y`` with normalisation to
+    ``|y| = 1`` (Merriman, Bence and Osher's scheme, as Viertel and Osting 2019 use it
+    for cross fields) instead moves towards the smoothest field of unit length, whose
+    cones spread out. ``time`` (a squared length) sets how far the flow reaches per step;
+    about three squared grid spacings suit quad meshing.
+
+    Parameters
+    ----------
+    field : CartesianField of kind "power" on its bundle
+    time : float
+    iterations : int
+
+    Returns
+    -------
+    CartesianField of kind "power", |y| = 1.
+    """
+    bundle = field.bundle
+    masses = bundle.masses
+    solver = factorize((sp.diags(masses) + time * connection_laplacian(bundle, field.N)).tocsc())
+    y = np.asarray(field.data, dtype=np.complex128)
+    for _ in range(iterations):
+        y = solver.solve(masses * y / np.maximum(np.abs(y), 1e-300))
+    return CartesianField(bundle, field.N, "power", y / np.maximum(np.abs(y), 1e-300))

@@ -12,7 +12,7 @@ from .curvature import principal_curvature
 from .errors import DirectionalError, FieldError
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
-from .power_field import power_field
+from .power_field import power_field, unit_power_field
 from .quality import closest_points, flipped_polygons, polygons_by_degree
 from .seamless import seamless_integration
 from .symmetry import mirror_symmetry, symmetric_power_field
@@ -32,6 +32,7 @@ _SMOOTH_ROUNDS = 8  # later squaring rounds, away from creases and curved spots
 _SNAP_DEFECT = 1.0  # radians: input vertices this sharp keep an output vertex on them
 _SNAP_REACH = 0.75  # grid spacings an output vertex may move to reach a tip
 _MAX_TURN = np.radians(20)  # across one edge, beyond which soft feature alignment is dropped
+_UNIT_FLOW = 3.0  # squared grid spacings of heat flow per step towards a unit field (unit_power_field)
 
 
 @dataclass(frozen=True, eq=False)
@@ -375,6 +376,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     t = time.perf_counter()
     report(0.0, "designing the field")
     bundle = FaceTangentBundle(mesh)
+    spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
     exact = np.zeros(mesh.n_edges, dtype=bool)  # followed edge by edge
     if align_boundary:
         exact |= mesh.is_boundary_edge
@@ -425,9 +427,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     elif len(f_e):
         field = power_field(bundle, 4, f_e, d_e)
     else:
-        field = power_field(bundle, 4)
+        field = unit_power_field(power_field(bundle, 4), _UNIT_FLOW * spacing ** 2)
     designs = designs or [field]
-    spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()

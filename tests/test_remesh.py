@@ -219,6 +219,27 @@ def _spheroid(c, n_lat, n_lon):
     return core.TriMesh(V, F)
 
 
+def test_unit_power_field_spreads_the_cones_the_eigenvector_gathers():
+    """On a UV sphere whose triangles' diagonals all run one way, the smallest eigenvector
+    gathers 7 of its 8 cones near the north pole, and the quads of its integration are
+    sheared and too few (1,724 for 3,000); relaxed to unit length the cones spread out
+    (6 on the equator and the poles) and the quads come close to squares."""
+    from scipy.spatial.distance import pdist
+
+    mesh = _spheroid(1.0, 32, 64)
+    bundle = core.FaceTangentBundle(mesh)
+    eigen = core.power_field(bundle, 4)
+    unit = core.unit_power_field(eigen, 3 * mesh.face_areas.sum() / 3000)
+    np.testing.assert_allclose(np.abs(unit.data), 1.0)
+    gathered, spread = (mesh.V[core.principal_matching(f.to_raw()).sing_local_cycles] for f in (eigen, unit))
+    assert len(gathered) == len(spread) == 8
+    assert np.sum(gathered[:, 2] > 0.5) >= 6 and pdist(gathered).min() < 0.6
+    assert np.sum(spread[:, 2] > 0.5) <= 2 and pdist(spread).min() > 0.9
+    result = core.quad_remesh(mesh, 3000)
+    quality = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
+    assert result.pure_quad and len(result.faces) > 2700 and quality.mean_angle_deviation < 6
+
+
 def test_chord_density_follows_the_curvature_the_mesh_resolves():
     """On the unit sphere a quad of side 0.2 strays by about 0.2^2 / 4 = 0.01: a tolerance
     of 0.005 asks for sqrt(2) times the density, 0.02 for none; a coarse sphere's flat
