@@ -148,7 +148,7 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
         P = V[quads]
         normal = np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1])
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
-        aim = np.zeros_like(V)
+        aims = np.empty_like(P)
         for i in range(4):
             a, c = P[:, (i - 1) % 4], P[:, (i + 1) % 4]
             middle = (a + c) / 2
@@ -156,9 +156,12 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
             out -= np.einsum("ij,ij->i", out, normal)[:, None] * normal
             length = np.linalg.norm(out, axis=1, keepdims=True)
             radius = np.linalg.norm(c - a, axis=1, keepdims=True) / 2
-            np.add.at(aim, quads[:, i], np.where(length > 0, middle + out * radius / np.maximum(length, 1e-300), P[:, i]))
+            aims[:, i] = np.where(length > 0, middle + out * radius / np.maximum(length, 1e-300), P[:, i])
+        aim = np.stack([np.bincount(quads.ravel(), aims[..., x].ravel(), minlength=len(V)) for x in range(3)], axis=1)
         target = aim[moving] / count[moving, None]
-        V[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]))
+        # from the surface, a vertex moves a fraction of a quad per round: the eight faces
+        # with the nearest barycenters hold its foot (the default 16 cost twice as much)
+        V[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]), candidates=8)
     return V
 
 
