@@ -159,9 +159,7 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
             aims[:, i] = np.where(length > 0, middle + out * radius / np.maximum(length, 1e-300), P[:, i])
         aim = np.stack([np.bincount(quads.ravel(), aims[..., x].ravel(), minlength=len(V)) for x in range(3)], axis=1)
         target = aim[moving] / count[moving, None]
-        # from the surface, a vertex moves a fraction of a quad per round: the eight faces
-        # with the nearest barycenters hold its foot (the default 16 cost twice as much)
-        V[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]), candidates=8)
+        V[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]))
     return V
 
 
