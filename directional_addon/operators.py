@@ -16,7 +16,7 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
 from . import jobs, mesh_data, results
-from .properties import DESIGN_METHODS, DESIGN_PROPERTIES
+from .properties import DESIGN_METHODS, DESIGN_PROPERTIES, REMESH_PROPERTIES
 
 
 def _core():
@@ -679,21 +679,12 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
                                 default=True)
     hide_original: BoolProperty(name="Hide Original", description="Hide the original object afterwards",
                                 default=False)
-    adaptive: FloatProperty(name="Adaptive Density", description="How much smaller the quads get where the "
-                                                                 "surface bends (0: uniform)",
-                            default=0.0, min=0.0, max=1.0, subtype='FACTOR')
     injective: BoolProperty(name="No Fold-Overs", description="Remove fold-overs from the parameterization "
                                                               "before meshing (they make overlapping quads)",
                             default=True)
-    tolerance: FloatProperty(name="Surface Tolerance",
-                             description="Make quads smaller (down to two thirds) where they would stray further "
-                                         "than this from a curved surface, in % of the object's size (0: off)",
-                             default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE')
-    fit_surface: BoolProperty(name="Fit Surface",
-                              description="Place vertices slightly off the surface, on its outer side where it is "
-                                          "convex, so that the quads' middles stray no further than their corners "
-                                          "(off: every vertex on the surface)",
-                              default=True)
+    adaptive: REMESH_PROPERTIES["adaptive"]
+    tolerance: REMESH_PROPERTIES["tolerance"]
+    fit_surface: REMESH_PROPERTIES["fit_surface"]
     symmetry: DESIGN_PROPERTIES["symmetry"]
     align_strokes: DESIGN_PROPERTIES["align_strokes"]
     guide_object: DESIGN_PROPERTIES["guide_object"]

@@ -71,6 +71,22 @@ DESIGN_PROPERTIES = dict(
                            default=50, min=1, max=1000),
 )
 
+# Quad-remesh settings: in the panel as remesh_<name>, taken by directional.quad_remesh as <name>.
+REMESH_PROPERTIES = dict(
+    adaptive=FloatProperty(name="Adaptive Density",
+                           description="How much smaller the quads get where the surface bends (0: uniform)",
+                           default=0.0, min=0.0, max=1.0, subtype='FACTOR'),
+    tolerance=FloatProperty(name="Surface Tolerance",
+                            description="Make quads smaller (down to two thirds) where they would stray further "
+                                        "than this from a curved surface, in % of the object's size (0: off)",
+                            default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE'),
+    fit_surface=BoolProperty(name="Fit Surface",
+                             description="Place vertices slightly off the surface, on its outer side where it is "
+                                         "convex, so that the quads' middles stray no further than their corners "
+                                         "(off: every vertex on the surface)",
+                             default=True),
+)
+
 
 class DirectionalSettings(bpy.types.PropertyGroup):
     prescribed_index: IntProperty(name="Index", description="Index numerator of prescribed singularities (k/N)",
@@ -88,19 +104,7 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                               default=2000, min=8, max=1_000_000)
     remesh_curvature: FloatProperty(name="Curvature", description="Soft alignment to principal curvature (0: off)",
                                     default=0.0, min=0.0, max=100.0)
-    remesh_adaptive: FloatProperty(name="Adaptive Density",
-                                   description="How much smaller the quads get where the surface bends (0: uniform)",
-                                   default=0.0, min=0.0, max=1.0, subtype='FACTOR')
-    remesh_tolerance: FloatProperty(name="Surface Tolerance",
-                                    description="Make quads smaller (down to two thirds) where they would stray "
-                                                "further than this from a curved surface, in % of the object's size "
-                                                "(0: off)",
-                                    default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE')
-    remesh_fit_surface: BoolProperty(name="Fit Surface",
-                                     description="Place vertices slightly off the surface, on its outer side where "
-                                                 "it is convex, so that the quads' middles stray no further than "
-                                                 "their corners (off: every vertex on the surface)",
-                                     default=True)
+    __annotations__.update({"remesh_" + name: prop for name, prop in REMESH_PROPERTIES.items()})
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
     streamline_seeds: IntProperty(name="Seeds", description="About how many streamline seeds",
