@@ -184,13 +184,18 @@ def _held_vertices(mesh, V, on_boundary, sharp, reach, tip_reach, tip_defect):
     return held
 
 
+def _spike_tips(mesh):
+    """(k,) int64 inner input vertices with more than 1 rad of angle defect."""
+    return np.flatnonzero((mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex)
+
+
 def _snap_to_tips(mesh, V, faces, on_boundary, reach):
     """(n, 3) float64 vertices with spike tips kept: for every inner input vertex whose
     angle defect exceeds 1 rad (sharpest first), the nearest output vertex off the
     output's boundary (``on_boundary``) within ``reach`` not yet taken moves onto it
     (quads around a spike otherwise cut its tip), unless that turns a polygon over."""
     V = np.array(V, dtype=np.float64)
-    tips = np.flatnonzero((mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex)
+    tips = _spike_tips(mesh)
     inner = np.flatnonzero(~on_boundary)
     if not len(tips) or not len(inner):
         return V
@@ -357,7 +362,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         Place the vertices slightly off the input surface, on its convex side, so that
         the quads' middles stray from it no more than their corners (about half the
         distance of quads with their corners on it where it is curved; spike tips and the
-        boundary stay where they are; see :func:`_fit_to_surface`). False: every vertex on the surface.
+        boundary stay where they are; see :func:`_fit_to_surface`). False: every vertex on
+        the surface.
     injective : bool
         Remove fold-overs from the parameterization before meshing (see
         :func:`seamless_integration`); folds make overlapping, non-manifold quads.
@@ -471,7 +477,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     V = _square_up(mesh, V, polygons.faces, held, rounds=_SMOOTH_ROUNDS)
     V = _unbend(mesh, V, polygons.faces, edges, on_boundary)
     if fit_surface:
-        tips = mesh.V[(mesh.angle_defects > _SNAP_DEFECT) & ~mesh.is_boundary_vertex]
+        tips = mesh.V[_spike_tips(mesh)]
         on_tip = cKDTree(tips).query(V)[0] == 0 if len(tips) else np.zeros(len(V), dtype=bool)
         V = _fit_to_surface(mesh, V, polygons.faces, on_tip | on_boundary)
     times["meshing"] = time.perf_counter() - t
