@@ -1,7 +1,6 @@
 """Alignment sources: mesh edges turned into per-face constraint directions."""
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .errors import FieldError
 
@@ -132,7 +131,7 @@ def stroke_constraints(mesh, strokes, max_distance=None, spacing=None):
     if not points:
         raise FieldError("No stroke has two distinct points to take a direction from.")
     points, directions = np.concatenate(points), np.concatenate(directions)
-    distance, face = cKDTree(mesh.barycenters).query(points)
+    distance, face = mesh.barycenter_tree.query(points)
     near = distance <= max_distance
     if not np.any(near):
         raise FieldError("No stroke passes near the surface: draw the guide strokes on the mesh.")

@@ -18,6 +18,7 @@ grow one batch at a time (the rounding of seamless integration).
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import lu_factor, lu_solve
 import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
@@ -166,13 +167,13 @@ class ConstrainedSolver:
         slots = self._column_slots(cols)
         k = len(cols)
         W = self._store[:, :len(self._slot)]  # every stored column; the pending ones at slots
-        S = W[np.ix_(cols, slots)] + self.reg * np.eye(k) if k else None
+        S = lu_factor(W[np.ix_(cols, slots)] + self.reg * np.eye(k)) if k else None
 
         def apply(r1, r2):
             z0 = self._lu.solve(r1)
             if not k:
                 return z0, np.zeros(0)
-            mu = np.linalg.solve(S, z0[cols] - r2)
+            mu = lu_solve(S, z0[cols] - r2)
             weights = np.zeros(W.shape[1])
             weights[slots] = mu
             return z0 - W @ weights, mu

@@ -1,6 +1,7 @@
 """Quality metrics of polygon (quad) meshes, against the surface they approximate."""
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -106,6 +107,10 @@ class _Triangles:
         self.barycenters = P.mean(axis=1)
         self.face_areas = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
 
+    @cached_property
+    def barycenter_tree(self):
+        return cKDTree(self.barycenters)
+
 
 def _bilinear_surface(V, faces, steps=4):
     """_Triangles of the polygons: every quad as its bilinear patch, in ``steps`` x
@@ -189,7 +194,7 @@ def _closest(mesh, points, candidates):
     if len(points) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
     k = min(candidates, mesh.n_faces)
-    _, near = cKDTree(mesh.barycenters).query(points, k=k)
+    _, near = mesh.barycenter_tree.query(points, k=k)
     near = near.reshape(len(points), k)
     corners = mesh.V[mesh.F[near]]  # (k, c, 3, 3)
     p = points[:, None, :]

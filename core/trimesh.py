@@ -25,6 +25,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from ._trees import distance_to_end
 from .errors import (
@@ -368,6 +369,11 @@ class TriMesh:
         """(nF, 3) float64."""
         V, F = self.V, self.F
         return _readonly((V[F[:, 0]] + V[F[:, 1]] + V[F[:, 2]]) / 3.0)
+
+    @cached_property
+    def barycenter_tree(self):
+        """cKDTree of the barycenters (closest-point searches query it many times)."""
+        return cKDTree(self.barycenters)
 
     @cached_property
     def vertex_normals(self):
