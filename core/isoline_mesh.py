@@ -256,6 +256,15 @@ class _Points:
         keep = np.isin(unique[:, 0], edges)
         self.keys.update(zip(map(tuple, unique[keep].tolist()), ids[keep].tolist()))
 
+    def add_inner_points(self, face, bary):
+        """Ids of new points inside (k,) int64 triangles at (k, 3) float64 barycentric
+        coordinates (before any :meth:`new_point`, whose points come last)."""
+        ids = self.count + np.arange(len(face))
+        self.count += len(face)
+        self.faces.append(np.asarray(face, dtype=np.int64))
+        self.barys.append(np.asarray(bary, dtype=np.float64))
+        return ids
+
     def new_point(self, t, bary):
         """Id of a new point inside triangle t at float barycentric coordinates."""
         self._new_face.append(t)
@@ -394,11 +403,9 @@ def _chord_cells(mesh, triangles, g_float, g_exact, levels, D, points, cells):
 
     single = keep_line & (per_family.sum(axis=1)[line_tri] == 1)
     _single_chord_cells(mesh, t[single], k[single], P[single], Q[single], cells)
-    for first in two[keep_line[two]]:
-        second = first + 1
-        _two_chord_cells(mesh, int(t[first]), [
-            (int(P[c]), int(Q[c]), float(posP[c]), float(posQ[c]), [int(x) for x in g[c]], int(level[c]))
-            for c in (first, second)], points, cells)
+    first = two[keep_line[two]]
+    pair = np.c_[first, first + 1]
+    _two_chord_cells(mesh, t[first], P[pair], Q[pair], posP[pair], posQ[pair], g[pair], level[pair], points, cells)
     return triangles[bad]
 
 
@@ -417,61 +424,73 @@ def _single_chord_cells(mesh, t, k, P, Q, cells):
     cells.add_arrays(cell, u, v, iso)
 
 
-def _two_chord_cells(mesh, t, chords, points, cells):
-    """Cells of triangle t cut by two chords (P, Q, perimeter positions of P and Q, exact
-    corner values, exact level), which cross where their ends interleave around it.
+def _two_chord_cells(mesh, t, P, Q, pos_p, pos_q, g, level, points, cells):
+    """Cells of triangles cut by two chords each, which cross where their ends interleave
+    around the triangle: three cells, or four around the crossing.
 
-    The perimeter position of a point is k + w on the edge from corner k to k + 1, at
-    weight w of corner k + 1. Cells are walked with the cell on the left of every edge."""
-    perimeter = [(float(k), int(mesh.F[t, k])) for k in range(3)]
-    for P, Q, pos_p, pos_q, _, _ in chords:
-        perimeter += [(pos_p, P), (pos_q, Q)]
-    order = [p for _, p in sorted(perimeter)]
-    index = {p: i for i, p in enumerate(order)}
-    (Pa, Qa, pa, qa, ga, la), (Pb, Qb, pb, qb, gb, lb) = chords
+    t : (m,) int64 triangles. P, Q : (m, 2) int64 the chords' end points, on the edges
+    their perimeter positions pos_p, pos_q ((m, 2) float64) name: position k + w lies on
+    the edge from corner k to k + 1, at weight w of corner k + 1. g : (m, 2, 3) int64 the
+    chords' families' exact corner values, level : (m, 2) int64 their exact levels.
+
+    Every triangle is a little planar map: its nodes are the corners (0-2), the chord ends
+    Pa, Qa, Pb, Qb (3-6) and the crossing (7); its darts the 7 perimeter edges (counter-
+    clockwise, in perimeter order) and the chord pieces both ways. Each dart's successor
+    keeps the cell on its left; the cells are the successor's cycles.
+    """
+    m = len(t)
+    if not m:
+        return
+    rows = np.arange(m)[:, None]
+    pos = np.c_[np.tile([0.0, 1.0, 2.0], (m, 1)), pos_p[:, 0], pos_q[:, 0], pos_p[:, 1], pos_q[:, 1]]
+    order = np.argsort(pos, axis=1, kind="stable")  # (m, 7) nodes along the perimeter
+    index = np.empty_like(order)
+    index[rows, order] = np.arange(7)
+    pa, qa, pb, qb = pos[:, 3], pos[:, 4], pos[:, 5], pos[:, 6]
 
     def on_arc(x, start, end):  # x strictly inside the counter-clockwise arc start -> end
-        return 0 < (x - start) % 3 < (end - start) % 3
+        return (0 < (x - start) % 3) & ((x - start) % 3 < (end - start) % 3)
 
-    along = {}  # chord neighbours of every chord end (and of the crossing)
-    if on_arc(pb, pa, qa) != on_arc(qb, pa, qa):
-        m = [[1, 1, 1], ga, gb]
-        det = _det3(m)
-        bary = []
-        for j in range(3):
-            mj = [row[:] for row in m]
-            mj[0][j], mj[1][j], mj[2][j] = 1, la, lb
-            bary.append(_det3(mj) / det)
-        X = points.new_point(t, bary)
-        along.update({Pa: X, Qa: X, Pb: X, Qb: X})
-        # counter-clockwise around X: towards Qa, the end of b on the left of Pa -> Qa, Pa, the other
-        left, right = (Qb, Pb) if on_arc(qb, qa, pa) else (Pb, Qb)
-        around_x = [Qa, left, Pa, right]
-    else:
-        along.update({Pa: Qa, Qa: Pa, Pb: Qb, Qb: Pb})
-        X, around_x = None, None
-
-    def turn(a, b):
-        """The edge after a -> b with the cell on the left."""
-        if b == X:
-            return around_x[(around_x.index(a) - 1) % 4]
-        i = index[b]
-        if a == order[i - 1] and b in along:
-            return along[b]  # from the perimeter onto the chord
-        return order[(i + 1) % len(order)]  # from a chord (or past a corner) along the perimeter
-
-    starts = [(order[i], order[(i + 1) % len(order)]) for i in range(len(order))]
-    used = set()
-    for a, b in starts:
-        if (a, b) in used:
-            continue
-        loop = []
-        while (a, b) not in used:
-            used.add((a, b))
-            on_perimeter = a in index and b in index and index[b] == (index[a] + 1) % len(order)
-            loop.append((a, b, not on_perimeter))
-            a, b = b, turn(a, b)
-        cells.add_cell(loop)
+    cross = on_arc(pb, pa, qa) != on_arc(qb, pa, qa)
+    node_point = np.c_[mesh.F[t], P[:, 0], Q[:, 0], P[:, 1], Q[:, 1], np.full(m, -1)]
+    if cross.any():
+        c = np.flatnonzero(cross)
+        M = np.stack([np.ones((len(c), 3)), g[c, 0].astype(float), g[c, 1].astype(float)], axis=1)
+        rhs = np.c_[np.ones(len(c)), level[c].astype(float)]
+        node_point[c, 7] = points.add_inner_points(t[c], np.linalg.solve(M, rhs[:, :, None])[:, :, 0])
+    # darts: 0-6 perimeter order[i] -> order[i + 1]; 7 + e - 3 the chord piece leaving end
+    # e (towards its partner, or the crossing); 11 + e - 3 the piece from the crossing to e
+    tail = np.empty((m, 15), dtype=np.int64)
+    head = np.empty((m, 15), dtype=np.int64)
+    tail[:, :7], head[:, :7] = order, np.roll(order, -1, axis=1)
+    ends = np.arange(3, 7)
+    tail[:, 7:11] = ends
+    head[:, 7:11] = np.where(cross[:, None], 7, [4, 3, 6, 5])
+    tail[:, 11:], head[:, 11:] = 7, ends
+    valid = np.ones((m, 15), dtype=bool)
+    valid[:, 11:] = cross[:, None]
+    # counter-clockwise around the crossing: Qa, the end of b on the left of Pa -> Qa, Pa, the other
+    left_is_qb = on_arc(qb, qa, pa)
+    around = np.c_[np.full(m, 4), np.where(left_is_qb, 6, 5), np.full(m, 3), np.where(left_is_qb, 5, 6)]
+    place = np.zeros((m, 8), dtype=np.int64)
+    place[rows, around] = np.arange(4)
+    is_end = (head >= 3) & (head <= 6)
+    onto_chord = (np.arange(15) < 7) & is_end  # from the perimeter onto the chord at its end
+    successor = np.where(onto_chord, 7 + head - 3, np.take_along_axis(index, np.minimum(head, 6), axis=1))
+    turn = np.take_along_axis(around, (np.take_along_axis(place, tail, axis=1) - 1) % 4, axis=1)
+    successor = np.where(head == 7, 11 + turn - 3, successor)
+    successor[~valid] = np.nonzero(~valid)[1]
+    # every dart's cell: the least dart on its cycle (cycles are at most 15 long)
+    label = np.where(valid, np.arange(15), 15)
+    step = successor.copy()
+    for _ in range(4):
+        label = np.minimum(label, np.take_along_axis(label, step, axis=1))
+        step = np.take_along_axis(step, step, axis=1)
+    key = (rows * 16 + label)[valid]
+    unique, cell = np.unique(key, return_inverse=True)
+    cells.add_arrays(cells.count + cell.ravel(), np.take_along_axis(node_point, tail, axis=1)[valid],
+                     np.take_along_axis(node_point, head, axis=1)[valid], np.broadcast_to(np.arange(15) >= 7, (m, 15))[valid])
+    cells.count += len(unique)
 
 
 def _general_cells(mesh, triangles, g_exact, D, points, cells):
