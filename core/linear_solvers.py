@@ -117,7 +117,7 @@ class ConstrainedSolver:
         self._rhs = np.r_[self.b, self.d, np.asarray(vals, dtype=float)]
         self._base = list(cols)
         self._slot = {}  # variable -> its column K^-1 e_j in self._store
-        self._store = np.empty((self.n + self.m, 0))
+        self._store = np.empty((self.n + self.m, 0), order="F")  # columns contiguous
 
     def _column_slots(self, cols):
         """(k,) int64 slots in ``self._store`` of the columns of the given variables."""
@@ -125,10 +125,10 @@ class ConstrainedSolver:
         if missing:
             used = len(self._slot)
             if used + len(missing) > self._store.shape[1]:
-                grown = np.empty((self.n + self.m, max(2 * self._store.shape[1], used + len(missing), 16)))
+                grown = np.empty((self.n + self.m, max(2 * self._store.shape[1], used + len(missing), 16)), order="F")
                 grown[:, :used] = self._store[:, :used]
                 self._store = grown
-            E = np.zeros((self.n + self.m, len(missing)))
+            E = np.zeros((self.n + self.m, len(missing)), order="F")
             E[missing, np.arange(len(missing))] = 1.0
             self._store[:, used:used + len(missing)] = self._lu.solve(E)
             for i, j in enumerate(missing):
