@@ -9,7 +9,7 @@ from scipy.spatial import cKDTree
 from .errors import DirectionalError
 from .mesh_io import PolygonMesh
 from .sampling import sample_uniform
-from .trimesh import TriMesh
+from .trimesh import TriMesh, edge_frames
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,10 @@ class _Triangles:
     def barycenter_tree(self):
         return cKDTree(self.barycenters)
 
+    @cached_property
+    def edge_frames(self):
+        return edge_frames(self.V, self.F)
+
 
 def _bilinear_surface(V, faces, steps=4):
     """_Triangles of the polygons: every quad as its bilinear patch, in ``steps`` x
@@ -149,13 +153,33 @@ def flipped_polygons(V, faces, reference):
         return flipped
     used = np.unique(np.concatenate(faces))
     vertex_normal = np.zeros((len(V), 3))
-    vertex_normal[used] = reference.face_normals[_closest_faces(reference, V[used])]
+    vertex_normal[used] = _surface_normals(reference, V[used])
     for which, corners in polygons_by_degree(faces):
         P = V[corners]
         centered = P - P.mean(axis=1, keepdims=True)
         normal = np.cross(centered, np.roll(centered, -1, axis=1)).sum(axis=1)
         flipped[which] = np.einsum("ij,ij->i", normal, vertex_normal[corners].sum(axis=1)) < 0
     return flipped
+
+
+def _surface_normals(mesh, points, tolerance=1e-9):
+    """(k, 3) float64 the TriMesh's normal at the point nearest to each of (k, 3) points:
+    the face's; on an edge, the sum of the two faces' unit normals; on a vertex, the
+    vertex normal (whichever face the search meets first would decide otherwise)."""
+    face, foot = _closest(mesh, points, 16)
+    a, ab, ac, gram = (x[face] for x in mesh.edge_frames)
+    d1, d2 = np.einsum("ij,ij->i", ab, foot - a), np.einsum("ij,ij->i", ac, foot - a)
+    det = np.maximum(gram[:, 0] * gram[:, 2] - gram[:, 1] ** 2, 1e-300)
+    v, w = (gram[:, 2] * d1 - gram[:, 1] * d2) / det, (gram[:, 0] * d2 - gram[:, 1] * d1) / det
+    zero = np.c_[1 - v - w, v, w] < tolerance
+    normal = mesh.face_normals[face].copy()
+    on_edge = np.flatnonzero(zero.sum(axis=1) == 1)
+    edge = mesh.FE[face[on_edge], (np.argmax(zero[on_edge], axis=1) + 1) % 3]  # opposite the zero
+    other = np.where(mesh.EF[edge, 0] == face[on_edge], mesh.EF[edge, 1], mesh.EF[edge, 0])
+    normal[on_edge[other >= 0]] += mesh.face_normals[other[other >= 0]]
+    at_vertex = np.flatnonzero(zero.sum(axis=1) == 2)
+    normal[at_vertex] = mesh.vertex_normals[mesh.F[face[at_vertex], np.argmax(~zero[at_vertex], axis=1)]]
+    return normal
 
 
 def polygons_by_degree(faces):
@@ -170,19 +194,19 @@ def polygons_by_degree(faces):
 
 
 def closest_points(mesh, points, candidates=16):
-    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3) (among the
-    faces :func:`_closest_faces` searches)."""
+    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3), among its
+    ``candidates`` faces with the nearest barycenters (a nearest barycenter alone can lie
+    across a thin part of a coarse mesh)."""
     return _closest(mesh, np.asarray(points, dtype=np.float64), candidates)[1]
 
 
 def _closest_faces(mesh, points, candidates=16):
-    """(k,) int64 the face of a TriMesh nearest to every point (k, 3), among the faces
-    with the ``candidates`` nearest barycenters (a nearest barycenter alone can lie across
-    a thin part of a coarse mesh)."""
+    """(k,) int64 the face of a TriMesh nearest to every point (k, 3), among its
+    ``candidates`` faces with the nearest barycenters."""
     return _closest(mesh, np.asarray(points, dtype=np.float64), candidates)[0]
 
 
-_CHUNK = 8192  # points per batch of the closest-point search (its arrays grow as 150 floats a point)
+_CHUNK = 8192  # points per batch of the closest-point search (its arrays hold some 600 floats a point)
 
 
 def _closest(mesh, points, candidates):
@@ -196,25 +220,32 @@ def _closest(mesh, points, candidates):
     k = min(candidates, mesh.n_faces)
     _, near = mesh.barycenter_tree.query(points, k=k)
     near = near.reshape(len(points), k)
-    corners = mesh.V[mesh.F[near]]  # (k, c, 3, 3)
-    p = points[:, None, :]
-    a, b, c = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
-    n = np.cross(b - a, c - a)
-    n2 = np.maximum(np.einsum("ijk,ijk->ij", n, n), 1e-300)
-    height = np.einsum("ijk,ijk->ij", p - a, n)
-    best = p - (height / n2)[:, :, None] * n  # the foot on the plane: nearest when inside
-    inside = np.ones(near.shape, dtype=bool)
-    for u, v in ((a, b), (b, c), (c, a)):
-        inside &= np.einsum("ijk,ijk->ij", np.cross(v - u, best - u), n) >= 0
-    distance = np.where(inside, np.abs(height) / np.sqrt(n2), np.inf)
-    for u, v in ((a, b), (b, c), (c, a)):
-        e = v - u
-        t = np.clip(np.einsum("ijk,ijk->ij", p - u, e) / np.maximum(np.einsum("ijk,ijk->ij", e, e), 1e-300), 0, 1)
-        on_edge = u + t[:, :, None] * e
-        d = np.linalg.norm(p - on_edge, axis=2)
-        better = d < distance
-        best[better], distance[better] = on_edge[better], d[better]
+    a, ab, ac, gram = mesh.edge_frames
+    a, ab, ac = a[near], ab[near], ac[near]  # (k, c, 3)
+    aa, bc, cc = (gram[near, i] for i in range(3))  # ab.ab, ab.ac, ac.ac: (k, c)
+    ap = points[:, None, :] - a
+    d1, d2 = np.einsum("ijk,ijk->ij", ab, ap), np.einsum("ijk,ijk->ij", ac, ap)
+    # the foot's coordinates (v, w) along ab and ac by the Voronoi region of p (Ericson,
+    # Real-Time Collision Detection, 5.1.5), regions listed first taking precedence;
+    # d3..d6 are the same dots from corners b and c
+    d3, d4, d5, d6 = d1 - aa, d2 - bc, d1 - bc, d2 - cc
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    total = va + vb + vc
+    total = np.where(total > 0, total, 1.0)
+    t_bc = (d4 - d3) / np.maximum((d4 - d3) + (d5 - d6), 1e-300)
+    regions = [  # (where, v, w)
+        ((d1 <= 0) & (d2 <= 0), 0.0, 0.0),
+        ((d3 >= 0) & (d4 <= d3), 1.0, 0.0),
+        ((vc <= 0) & (d1 >= 0) & (d3 <= 0), d1 / np.maximum(d1 - d3, 1e-300), 0.0),
+        ((d6 >= 0) & (d5 <= d6), 0.0, 1.0),
+        ((vb <= 0) & (d2 >= 0) & (d6 <= 0), 0.0, d2 / np.maximum(d2 - d6, 1e-300)),
+        ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), 1 - t_bc, t_bc),
+    ]
+    v, w = vb / total, vc / total  # inside
+    for where, rv, rw in reversed(regions):
+        v, w = np.where(where, rv, v), np.where(where, rw, w)
+    offset = ap - v[:, :, None] * ab - w[:, :, None] * ac  # p minus its foot
+    nearest = np.argmin(np.einsum("ijk,ijk->ij", offset, offset), axis=1)
     rows = np.arange(len(points))
-    nearest = np.argmin(distance, axis=1)
-    return near[rows, nearest], best[rows, nearest]
+    return near[rows, nearest], points - offset[rows, nearest]
 

@@ -371,6 +371,11 @@ class TriMesh:
         return _readonly((V[F[:, 0]] + V[F[:, 1]] + V[F[:, 2]]) / 3.0)
 
     @cached_property
+    def edge_frames(self):
+        """See :func:`edge_frames`."""
+        return edge_frames(self.V, self.F)
+
+    @cached_property
     def barycenter_tree(self):
         """cKDTree of the barycenters (closest-point searches query it many times)."""
         return cKDTree(self.barycenters)
@@ -461,3 +466,13 @@ class TriMesh:
         corners = np.empty(n, dtype=np.int64)
         corners[position] = np.arange(n)
         return indptr, corners
+
+
+def edge_frames(V, F):
+    """(a, ab, ac, gram) of triangles: (m, 3) float64 their first corners and the edges
+    from them, and (m, 3) float64 the dots ab.ab, ab.ac, ac.ac (what closest-point
+    searches reuse)."""
+    a = V[F[:, 0]]
+    ab, ac = V[F[:, 1]] - a, V[F[:, 2]] - a
+    gram = np.c_[np.einsum("ij,ij->i", ab, ab), np.einsum("ij,ij->i", ab, ac), np.einsum("ij,ij->i", ac, ac)]
+    return _readonly(a), _readonly(ab), _readonly(ac), _readonly(gram)

@@ -48,9 +48,16 @@ def test_pure_quad_remesh_of_the_decimated_knight():
     # straightened
     assert quality.flipped_faces == 0
     # and every spike tip (angle defect above 1 rad) carries an output vertex: most are
-    # cones on grid points, the other three get the nearest vertex moved onto them
+    # cones on grid points, others get the nearest vertex moved onto them, unless a quad
+    # stays turned over with it there (straightening it then moves that vertex off)
     tips = mesh.V[(mesh.angle_defects > 1.0) & ~mesh.is_boundary_vertex]
-    assert np.all(np.linalg.norm(tips[:, None] - result.V[None], axis=2).min(axis=1) < 1e-12)
+    distance = np.linalg.norm(tips[:, None] - result.V[None], axis=2)
+    missed = np.flatnonzero(distance.min(axis=1) > 1e-12)
+    assert len(missed) <= 2, f"{len(missed)} of {len(tips)} spike tips carry no vertex"
+    for tip in missed:
+        snapped = result.V.copy()
+        snapped[np.argmin(distance[tip])] = tips[tip]
+        assert core.quality.flipped_polygons(snapped, result.faces, mesh).any()
     assert quality.irregular_vertices < 136  # QuadriFlow's, same target
 
 
