@@ -191,6 +191,21 @@ def test_orientation_is_judged_against_the_input_faces_at_the_corners():
     assert core.mesh_quality(little, [np.arange(4)[::-1]], box, samples=1000).flipped_faces == 1
 
 
+def test_orientation_on_an_input_edge_or_vertex_takes_every_face_there():
+    # a sharp roof: the corner of a polygon on its ridge is judged against both faces,
+    # not against whichever the closest-point search meets first
+    V = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [1.0, -0.1, 0.5], [-0.5, 0.87, 0.5]])
+    roof = core.TriMesh(V, np.array([[0, 1, 2], [1, 0, 3]]))
+    n_a, n_b = roof.face_normals
+    up = np.array([1.0, -0.2, 0.0])  # a polygon facing this way on the ridge
+    assert n_a @ up < 0 < (n_a + n_b) @ up  # one face alone would say the other way
+    ridge, tip, inside = [0.0, 0.0, 0.4], [0.0, 0.0, 1.0], roof.barycenters[0]
+    normals = core.quality._surface_normals(roof, np.array([ridge, tip, inside]))
+    assert np.allclose(normals[0], n_a + n_b)
+    assert np.allclose(normals[1], roof.vertex_normals[1])
+    assert np.allclose(normals[2], n_a)
+
+
 def test_adaptive_density_puts_smaller_quads_where_the_surface_bends():
     from scipy.spatial import cKDTree
 
