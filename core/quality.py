@@ -145,8 +145,9 @@ def _bilinear_surface(V, faces, steps=4):
 
 def flipped_polygons(V, faces, reference):
     """(k,) bool polygons whose normal points against the reference (a TriMesh) where
-    their corners lie: against the sum of the normals of the faces closest to the corners
-    (the centroid of a polygon bent over a thin ridge can lie nearer the far side)."""
+    their corners lie: against the sum of its normals at the points nearest the corners
+    (see :func:`_surface_normals`; the centroid of a polygon bent over a thin ridge can
+    lie nearer the far side)."""
     V = np.asarray(V, dtype=np.float64)
     flipped = np.zeros(len(faces), dtype=bool)
     if not len(faces):
@@ -166,11 +167,7 @@ def _surface_normals(mesh, points, tolerance=1e-9):
     """(k, 3) float64 the TriMesh's normal at the point nearest to each of (k, 3) points:
     the face's; on an edge, the sum of the two faces' unit normals; on a vertex, the
     vertex normal (whichever face the search meets first would decide otherwise)."""
-    face, foot = _closest(mesh, points, 16)
-    a, ab, ac, gram = (x[face] for x in mesh.edge_frames)
-    d1, d2 = np.einsum("ij,ij->i", ab, foot - a), np.einsum("ij,ij->i", ac, foot - a)
-    det = np.maximum(gram[:, 0] * gram[:, 2] - gram[:, 1] ** 2, 1e-300)
-    v, w = (gram[:, 2] * d1 - gram[:, 1] * d2) / det, (gram[:, 0] * d2 - gram[:, 1] * d1) / det
+    face, _, (v, w) = _closest(mesh, points, 16)
     zero = np.c_[1 - v - w, v, w] < tolerance
     normal = mesh.face_normals[face].copy()
     on_edge = np.flatnonzero(zero.sum(axis=1) == 1)
@@ -210,13 +207,16 @@ _CHUNK = 8192  # points per batch of the closest-point search (its arrays hold s
 
 
 def _closest(mesh, points, candidates):
-    """((k,) int64 faces, (k, 3) float64 points): the nearest point of a TriMesh to every
-    point, searched on the faces with the ``candidates`` nearest barycenters."""
+    """((k,) int64 faces, (k, 3) float64 points, ((k,) float64 v, (k,) float64 w)): the
+    nearest point of a TriMesh to every point, ``a + v ab + w ac`` on its face (see
+    :func:`edge_frames`), searched on the faces with the ``candidates`` nearest
+    barycenters."""
     if len(points) > _CHUNK:
         parts = [_closest(mesh, points[i:i + _CHUNK], candidates) for i in range(0, len(points), _CHUNK)]
-        return np.concatenate([f for f, _ in parts]), np.concatenate([q for _, q in parts])
+        return (np.concatenate([f for f, _, _ in parts]), np.concatenate([q for _, q, _ in parts]),
+                tuple(np.concatenate([c[i] for _, _, c in parts]) for i in range(2)))
     if len(points) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), (np.zeros(0), np.zeros(0))
     k = min(candidates, mesh.n_faces)
     _, near = mesh.barycenter_tree.query(points, k=k)
     near = near.reshape(len(points), k)
@@ -247,5 +247,5 @@ def _closest(mesh, points, candidates):
     offset = ap - v[:, :, None] * ab - w[:, :, None] * ac  # p minus its foot
     nearest = np.argmin(np.einsum("ijk,ijk->ij", offset, offset), axis=1)
     rows = np.arange(len(points))
-    return near[rows, nearest], points - offset[rows, nearest]
+    return near[rows, nearest], points - offset[rows, nearest], (v[rows, nearest], w[rows, nearest])
 
