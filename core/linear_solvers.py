@@ -94,26 +94,32 @@ class ConstrainedSolver:
 
     The base system K = [[A, C^T, E^T], [C, -reg I, 0], [E, 0, -reg I]] (E: variables fixed
     when it was factorized) is quasi-definite. Variables fixed later enter through a dense
-    Schur complement over the columns K^-1 e_j, computed once per variable; past
+    Schur complement over the columns K^-1 E_j^T, computed once per variable; past
     ``max_pending`` of them the base is factorized again with all of them. Iterative
     refinement against the unregularised system makes the result exact for consistent,
     even redundant, constraints.
+
+    ``fixing`` ((p, n) sparse, default the identity) says what a fixed "variable" j is:
+    the value of ``fixing[j] @ x``, e.g. a variable of a larger problem whose solutions
+    are ``fixing @ x``.
     """
 
-    def __init__(self, A, C, b, d, reg, max_pending=300):
+    def __init__(self, A, C, b, d, reg, max_pending=300, fixing=None):
         self.A, self.C, self.b, self.d, self.reg = A, C, b, d, reg
         self.n = A.shape[0]
+        self.fixing = sp.identity(self.n, format="csr") if fixing is None else sp.csr_matrix(fixing)
         self.max_pending = max_pending
         self._base = None  # factorized at the first solve, with the variables fixed there
 
     def _factor(self, cols, vals):
-        n = self.n
-        E = sp.csr_matrix((np.ones(len(cols)), (np.arange(len(cols)), cols)), shape=(len(cols), n))
+        E = self.fixing[list(cols)]
         Cb = sp.vstack([self.C, E], format="csr")
         self.m = Cb.shape[0]
         K = sp.bmat([[self.A, Cb.T], [Cb, -self.reg * sp.identity(self.m)]], format="csc")
-        self._lu = spla.splu(K, permc_spec="COLAMD")
+        # without constraints K = A is positive definite: symmetric pivots suit it
+        self._lu = _splu(K) if self.m == 0 else spla.splu(K, permc_spec="COLAMD")
         self._true = sp.bmat([[self.A, Cb.T], [Cb, None]], format="csr")
+        self._true_abs = abs(self._true)
         self._rhs = np.r_[self.b, self.d, np.asarray(vals, dtype=float)]
         self._base = list(cols)
         self._slot = {}  # variable -> its column K^-1 e_j in self._store
@@ -129,7 +135,7 @@ class ConstrainedSolver:
                 grown[:, :used] = self._store[:, :used]
                 self._store = grown
             E = np.zeros((self.n + self.m, len(missing)), order="F")
-            E[missing, np.arange(len(missing))] = 1.0
+            E[:self.n] = self.fixing[missing].T.toarray()
             self._store[:, used:used + len(missing)] = self._lu.solve(E)
             for i, j in enumerate(missing):
                 self._slot[j] = used + i
@@ -157,7 +163,7 @@ class ConstrainedSolver:
         """Largest violation of the constraints (and fixed values) by a solution z."""
         worst = np.abs(self.C @ z - self.d).max(initial=0.0)
         if len(fixed_cols):
-            worst = max(worst, np.abs(z[list(fixed_cols)] - np.asarray(fixed_vals, dtype=float)).max())
+            worst = max(worst, np.abs(self.fixing[list(fixed_cols)] @ z - np.asarray(fixed_vals, dtype=float)).max())
         return float(worst)
 
     def _refined(self, fixed_cols, fixed_vals):
@@ -167,13 +173,17 @@ class ConstrainedSolver:
         slots = self._column_slots(cols)
         k = len(cols)
         W = self._store[:, :len(self._slot)]  # every stored column; the pending ones at slots
-        S = lu_factor(W[np.ix_(cols, slots)] + self.reg * np.eye(k)) if k else None
+        E = self.fixing[cols]
+        touched = np.unique(E.indices)  # E's rows are short: only these rows of W enter S
+        S = E[:, touched] @ W[np.ix_(touched, slots)] if k else None
+        if k:
+            S = lu_factor(S + 1e-13 * np.abs(S).max() * np.eye(k))
 
         def apply(r1, r2):
             z0 = self._lu.solve(r1)
             if not k:
                 return z0, np.zeros(0)
-            mu = lu_solve(S, z0[cols] - r2)
+            mu = lu_solve(S, E @ z0[:self.n] - r2)
             weights = np.zeros(W.shape[1])
             weights[slots] = mu
             return z0 - W @ weights, mu
@@ -184,10 +194,12 @@ class ConstrainedSolver:
         for _ in range(30):
             r1 = self._rhs - self._true @ z
             if k:
-                r1[cols] -= mu
-            r2 = vals - z[cols] if k else np.zeros(0)
+                r1[:self.n] -= E.T @ mu
+            r2 = vals - E @ z[:self.n] if k else np.zeros(0)
             residual = max(np.abs(r1).max(), np.abs(r2).max(initial=0))
-            if residual <= 1e-13 * scale:
+            # the residual of K z is computed no better than to the size of its terms
+            terms = max(scale, (self._true_abs @ np.abs(z)).max())
+            if np.abs(r1).max() <= 1e-13 * terms and np.abs(r2).max(initial=0) <= 1e-13 * scale:
                 converged = True
                 break
             if residual > 0.5 * previous:

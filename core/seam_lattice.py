@@ -17,15 +17,11 @@ row) and fixes one, updating the lattice by unimodular column operations, so tha
 choice stays extendable to a full integer solution.
 """
 
-import heapq
-
 import numpy as np
 import scipy.sparse as sp
 
+from .elimination import INT64_SAFE, CoefficientsTooLarge, eliminate, sparse_rows, substitution
 from .errors import FieldError
-
-_LIMIT = 2 ** 40  # coefficients beyond this would overflow int64 products
-
 
 class SeamLattice:
     """Affine lattice ``z = offset + basis @ y`` (y integer) of integer variables.
@@ -78,7 +74,7 @@ class SeamLattice:
             raise ValueError("value not admissible")
         self.offset = self.offset + y * B[:, c]
         self.basis = np.delete(B, c, axis=1)
-        if np.abs(self.basis).max(initial=0) > _LIMIT or np.abs(self.offset).max(initial=0) > _LIMIT:
+        if np.abs(self.basis).max(initial=0) > INT64_SAFE or np.abs(self.offset).max(initial=0) > INT64_SAFE:
             raise FieldError("Rounding to integers failed: the seam lattice's coefficients grew too large.")
 
 
@@ -156,58 +152,6 @@ def _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv):
     return copies, relations
 
 
-def _eliminate(rows, n_cols):
-    """Sparse integer elimination of rows (dicts col -> int, each row = 0).
-
-    Pivots on coefficients +-1 only, so every eliminated column is an integer
-    combination of the others. Returns (expressions {col: {col: int}} in elimination
-    order, remaining rows without a unit coefficient).
-    """
-    col_rows = [set() for _ in range(n_cols)]
-    for i, row in enumerate(rows):
-        for c in row:
-            col_rows[c].add(i)
-    heap = [(len(r), i) for i, r in enumerate(rows)]
-    heapq.heapify(heap)
-    alive = set(range(len(rows)))
-    expressions = {}
-    while heap:
-        length, i = heapq.heappop(heap)
-        if i not in alive or length != len(rows[i]):
-            continue
-        row = rows[i]
-        if not row:
-            alive.discard(i)
-            continue
-        units = [c for c, v in row.items() if abs(v) == 1]
-        if not units:
-            continue  # may gain a unit coefficient when another row is substituted
-        c = min(units, key=lambda u: len(col_rows[u]))
-        s = row[c]
-        expr = {k: -s * v for k, v in row.items() if k != c}
-        expressions[c] = expr
-        alive.discard(i)
-        for k in row:
-            col_rows[k].discard(i)
-        for j in list(col_rows[c]):
-            other = rows[j]
-            a = other.pop(c)
-            for k, v in expr.items():
-                w = other.get(k, 0) + a * v
-                if w:
-                    if abs(w) > _LIMIT:
-                        raise _NotIntegral  # coefficients too large for int64
-                    other[k] = w
-                    col_rows[k].add(j)
-                else:
-                    other.pop(k, None)
-                    col_rows[k].discard(j)
-            heapq.heappush(heap, (len(other), j))
-        col_rows[c].clear()
-    hard = [rows[i] for i in alive if rows[i]]
-    return expressions, hard
-
-
 def _integer_kernel(H):
     """(m, r) int64 basis of the integer kernel of the (h, m) integer matrix H, by
     unimodular column operations."""
@@ -219,7 +163,7 @@ def _integer_kernel(H):
         cols = np.flatnonzero(alive & (H[i] != 0))
         if cols.size:
             alive[_gcd_column(H, i, cols, W)] = False  # g * y_c = 0 forces y_c = 0
-    if np.abs(W).max(initial=0) > _LIMIT:
+    if np.abs(W).max(initial=0) > INT64_SAFE:
         raise _NotIntegral  # coefficients too large for int64
     return W[:, alive]
 
@@ -330,22 +274,13 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
         return None
 
     try:
-        expressions, hard = _eliminate(rows, n_cols)
-    except _NotIntegral:
+        expressions, hard = eliminate(rows, n_cols)
+    except CoefficientsTooLarge:
         return None
-    free = np.setdiff1d(np.arange(n_cols), np.fromiter(expressions, dtype=np.int64, count=len(expressions)))
-    free_pos = {int(c): i for i, c in enumerate(free)}
-    # every column as an integer combination of the free columns (last eliminated first)
-    full = {int(c): {free_pos[int(c)]: 1} for c in free}
-    for c in reversed(list(expressions)):
-        combo = {}
-        for k, v in expressions[c].items():
-            for f, w in full[k].items():
-                combo[f] = combo.get(f, 0) + v * w
-        full[c] = {f: w for f, w in combo.items() if w}
-    U = _sparse_rows([full[c] for c in range(n_cols)], len(free))
+    U, free = substitution(expressions, n_cols)
     # what is left: relations among free columns without unit coefficients
     if hard:
+        free_pos = {int(c): i for i, c in enumerate(free)}
         Hd = np.zeros((len(hard), len(free)), dtype=np.int64)
         for i, row in enumerate(hard):
             for c, v in row.items():
@@ -375,19 +310,79 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
         copy_rows.append(linear_row(i, p, A, T))
         variables.append(np.array([w * n + i]))
     Z = sp.vstack([sp.eye(k_cut * n, n_cols, dtype=np.int64, format="csr"),
-                   _sparse_rows(copy_rows, n_cols)], format="csr")
+                   sparse_rows(copy_rows, n_cols)], format="csr")
     basis = (Z @ U) @ Y
     return SeamLattice(np.concatenate(variables), np.asarray(basis, dtype=np.int64))
+
+
+def seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, to_original):
+    """Every solution of the seam conditions as ``x = T y``, by exact elimination.
+
+    The seam conditions ``f(wf) = Q_edge[edge] f(wg) - tau_edge`` (arguments as for
+    :func:`seam_lattice`) give every cut copy of a vertex through its root copy and the
+    translations, and the loops around the vertices relate the translations; those
+    relations with a unit coefficient are eliminated too (along a cut path every edge
+    has the same translation). The others (around cones: ``(I - Q) f = ...``) are left
+    to the caller, who keeps ``C T y = d`` for the rows of C that T does not satisfy.
+
+    Returns T ((n_f_vars + k_cut n, r) csr float64, integer entries) over y: the values
+    at the root copies and the translations left, or None where the conditions cannot be
+    eliminated exactly (shifts that are not integer unimodular matrices, or a vertex whose
+    copies form two loops).
+    """
+    Q = _unimodular_integer(np.asarray(Q_edge))
+    if Q is None:
+        return None
+    Qinv = np.rint(np.linalg.inv(Q)).astype(np.int64) if len(Q) else Q
+    try:
+        copies, relations = _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv)
+    except _NotIntegral:
+        return None
+    to_original = np.asarray(to_original, dtype=np.int64)
+    n_vertices = int(to_original.max()) + 1 if to_original.size else 0
+    n_tau = n * k_cut
+    n_cols = n_tau + n * n_vertices  # tau_e,j at e n + j, then f_j at the root of p at n_tau + p n + j
+
+    def linear_row(i, p, A, T):
+        """{column: coefficient} of function i of a copy f = A f(root of p) + sum_e T[e] tau_e."""
+        row = {}
+        for e, Te in T.items():
+            for j, v in enumerate(Te[i].tolist()):
+                if v:
+                    row[e * n + j] = row.get(e * n + j, 0) + v
+        for j, v in enumerate(A[i].tolist()):
+            if v:
+                row[n_tau + p * n + j] = v
+        return {c: v for c, v in row.items() if v}
+
+    rows = []
+    for p, H, M in relations:
+        for i in range(n):
+            row = linear_row(i, p, H, M)
+            if row:
+                rows.append(row)
+    try:
+        expressions, _ = eliminate(rows, n_cols)
+    except CoefficientsTooLarge:
+        return None
+    U, _ = substitution(expressions, n_cols)
+    # Z: every variable over the columns; a cut vertex off the cut is its own root
+    on_cut = np.fromiter(copies, dtype=np.int64, count=len(copies))
+    plain = np.setdiff1d(np.arange(to_original.size), on_cut)
+    plain_rows = (plain[:, None] * n + np.arange(n)).ravel()
+    plain_cols = n_tau + (to_original[plain][:, None] * n + np.arange(n)).ravel()
+    copy_rows = sparse_rows([linear_row(i, *copies[int(w)]) for w in on_cut for i in range(n)], n_cols).tocoo()
+    copy_ids = (on_cut[:, None] * n + np.arange(n)).ravel()
+    tau_rows = n_f_vars + np.arange(n_tau)
+    Z = sp.csr_matrix((np.r_[np.ones(plain_rows.size + n_tau), copy_rows.data],
+                       (np.r_[plain_rows, tau_rows, copy_ids[copy_rows.row]],
+                        np.r_[plain_cols, np.arange(n_tau), copy_rows.col])),
+                      shape=(n_f_vars + n_tau, n_cols))
+    T = (Z @ U.astype(np.float64)).tocsc()
+    T = T[:, np.flatnonzero(np.diff(T.indptr))]  # columns of vertices no variable uses
+    return T.tocsr()
 
 
 class _NotIntegral(Exception):
     """The lattice cannot be built: a non-integral relation, a vertex whose copies form
     two loops, or coefficients too large for int64."""
-
-
-def _sparse_rows(dict_rows, n_cols):
-    """csr int64 matrix from a list of {col: int} rows."""
-    indptr = np.cumsum([0] + [len(r) for r in dict_rows])
-    indices = np.fromiter((c for r in dict_rows for c in r), dtype=np.int64, count=int(indptr[-1]))
-    data = np.fromiter((v for r in dict_rows for v in r.values()), dtype=np.int64, count=int(indptr[-1]))
-    return sp.csr_matrix((data, indices, indptr), shape=(len(dict_rows), n_cols))

@@ -18,10 +18,11 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from .combing import combing, cut_mesh_with_singularities
+from .elimination import null_space_basis
 from .errors import FieldError, UnsupportedError
 from .injectivity import branch_vertices, face_gradients, not_injective, untangle
 from .linear_solvers import ConstrainedSolver
-from .seam_lattice import seam_lattice
+from .seam_lattice import seam_basis, seam_lattice
 from .matching import principal_matching
 from .tangent_bundle import FaceTangentBundle
 from .trimesh import TriMesh
@@ -253,6 +254,47 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
     return x, solves, unroundable, fixed_cols
 
 
+class _SeamSystem:
+    """min x^T A x / 2 - b^T x subject to C x = 0 and fixed values of chosen variables.
+
+    With a ``basis`` T of the seam conditions' solutions (:func:`seam_basis`) it is solved
+    over y, x = T y, under the rows of C that T does not satisfy (the loops around cones,
+    the gauge, the boundary isolines): a system with one unknown per vertex and function
+    instead of one per cut copy, without the seam conditions, with half the fill.
+    ``solve`` and ``violation`` speak of x either way.
+    """
+
+    def __init__(self, A, C, b, basis):
+        self.C = C
+        self.basis = basis
+        if basis is None:
+            self.solver = ConstrainedSolver(A, C, b, np.zeros(C.shape[0]), _regularizer(A))
+            return
+        C_y = (C @ basis).tocsr()
+        C_y.data[np.abs(C_y.data) < 1e-12] = 0
+        C_y.eliminate_zeros()
+        basis = (basis @ null_space_basis(C_y[np.flatnonzero(np.diff(C_y.indptr))])).tocsr()
+        A_z = (basis.T @ A @ basis).tocsr()
+        self.basis = basis
+        self.solver = ConstrainedSolver(A_z, sp.csr_matrix((0, A_z.shape[0])), basis.T @ b, np.zeros(0),
+                                        _regularizer(A_z), fixing=basis)
+
+    def solve(self, fixed_cols=(), fixed_vals=()):
+        y = self.solver.solve(fixed_cols, fixed_vals)
+        return y if self.basis is None else self.basis @ y
+
+    def violation(self, x, fixed_cols=(), fixed_vals=()):
+        """Largest violation of C x = 0 and of the fixed values by x."""
+        worst = np.abs(self.C @ x).max(initial=0.0)
+        if len(fixed_cols):
+            worst = max(worst, np.abs(x[list(fixed_cols)] - np.asarray(fixed_vals, dtype=float)).max())
+        return float(worst)
+
+
+def _regularizer(A):
+    return 1e-10 * max(abs(A.diagonal()).max(initial=0.0), 1.0)
+
+
 def _solve_for(A, C, b, x, free, reg):
     """x ((n,) float64) with the variables ``free`` ((k,) int64) solved again for
     min y^T A y / 2 - b^T y subject to C y = 0, every other variable held at its value."""
@@ -430,7 +472,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     fit_masses = bundle.masses
     A_full, b_full, reg = fitting(fit_masses)
 
-    system = ConstrainedSolver(A_full, base_C, b_full, np.zeros(base_C.shape[0]), reg)
+    vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
+    basis = seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, np.r_[np.arange(k_cut), np.arange(k_cut)], Q_edge,
+                       cut.to_original)
+    system = _SeamSystem(A_full, base_C, b_full, basis)
     x = system.solve()
     solves = 1
     unroundable, fixed = [], []
@@ -456,7 +501,6 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         sides = None
         if round_singularities and len(boundary):
             sides = _inner_side(cut, singular_vars, boundary, x, n, 3.0 / scale)
-        vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
         on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
 
         def lattice_for(integer_vertices):

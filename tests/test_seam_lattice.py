@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from core.seam_lattice import SeamLattice, _eliminate, _integer_kernel
+from core.elimination import eliminate
+from core.seam_lattice import SeamLattice, _integer_kernel
 
 
 def test_a_fixed_value_leaves_only_the_values_of_the_right_parity():
@@ -43,6 +44,6 @@ def test_integer_kernel():
 
 def test_elimination_pivots_on_unit_coefficients_only():
     # z0 = z1 + z2, and 2 z1 = 2 z3 (no unit coefficient: stays for the kernel)
-    expressions, hard = _eliminate([{0: 1, 1: -1, 2: -1}, {1: 2, 3: -2}], 4)
+    expressions, hard = eliminate([{0: 1, 1: -1, 2: -1}, {1: 2, 3: -2}], 4)
     assert list(expressions) == [0] and expressions[0] == {1: 1, 2: 1}
     assert hard == [{1: 2, 3: -2}]

@@ -359,3 +359,63 @@ def test_boundary_on_integer_isolines():
     plain = core.seamless_integration(field, scale=scale, round_singularities=True)
     g0, g1 = plain.functions[ends[0]], plain.functions[ends[1]]
     assert not np.all(np.any((np.abs(g0 - g1) < 1e-9) & (np.abs(g0 - np.rint(g0)) < 1e-9), axis=1))
+
+
+@pytest.mark.parametrize("name, integral, round_singularities", [
+    ("bumpy.rawfield", False, False), ("bumpy.rawfield", True, True), ("vase-4.rawfield", True, False),
+    ("torus.rawfield", True, False)])
+def test_the_seam_conditions_eliminated_give_the_same_integration(monkeypatch, name, integral,
+                                                                  round_singularities):
+    # the reduced system (one unknown per vertex and function, the seam conditions solved
+    # exactly by elimination) against the full one that keeps them as constraints
+    from core import seamless
+    from core.seam_lattice import seam_basis
+
+    field = core.principal_matching(load_field(name))
+    scale = 15 / field.bundle.mesh.bounding_box_diagonal
+    kwargs = dict(scale=scale, integral=integral, round_singularities=round_singularities)
+    bases = []
+
+    def recorded(*args):
+        bases.append(seam_basis(*args))
+        return bases[-1]
+
+    monkeypatch.setattr(seamless, "seam_basis", recorded)
+    reduced = core.seamless_integration(field, **kwargs)
+    assert bases[0] is not None and bases[0].shape[1] < bases[0].shape[0]
+    monkeypatch.setattr(seamless, "seam_basis", lambda *a: None)
+    full = core.seamless_integration(field, **kwargs)
+    np.testing.assert_allclose(reduced.functions, full.functions, atol=1e-7)
+    np.testing.assert_allclose(reduced.translations, full.translations, atol=1e-7)
+    assert seam_residuals(reduced, field)[0] < 1e-9
+
+
+def test_a_fixed_combination_of_variables():
+    from core.linear_solvers import ConstrainedSolver
+
+    # min |x|^2 / 2 - b.x with x0 + x1 fixed at 1: x = b - mu (1, 1, 0), mu = (b0 + b1 - 1) / 2
+    b = np.array([0.3, 0.9, 0.5])
+    system = ConstrainedSolver(sp.identity(3, format="csr"), sp.csr_matrix((0, 3)), b, np.zeros(0), 1e-12,
+                               fixing=sp.csr_matrix(np.array([[1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])))
+    mu = (b[0] + b[1] - 1) / 2
+    np.testing.assert_allclose(system.solve([0], [1.0]), b - mu * np.array([1, 1, 0]), atol=1e-12)
+    np.testing.assert_allclose(system.solve([0, 1], [1.0, 2.0]), [0.2, 0.8, 2.0], atol=1e-12)
+
+
+def test_null_space_basis_of_sparse_rows():
+    from core.elimination import null_space_basis
+
+    rng = np.random.default_rng(3)
+    n = 40
+    rows = [rng.choice(n, size=rng.integers(1, 5), replace=False) for _ in range(12)]
+    C = sp.lil_matrix((13, n))
+    for i, cols in enumerate(rows):
+        C[i, cols] = rng.normal(size=len(cols))
+    C[12] = C[0] - 2 * C[1]  # a redundant row
+    C = C.tocsr()
+    T = null_space_basis(C)
+    assert np.abs(C @ T).max() < 1e-12
+    assert T.shape == (n, n - np.linalg.matrix_rank(C.toarray()))
+    assert np.linalg.matrix_rank(T.toarray()) == T.shape[1]
+    untouched = np.setdiff1d(np.arange(n), np.concatenate(rows))
+    assert np.all(np.diff(T[untouched].indptr) == 1)  # columns no row touches stay their own
