@@ -9,7 +9,7 @@ from scipy.spatial import cKDTree
 from .errors import DirectionalError
 from .mesh_io import PolygonMesh
 from .sampling import sample_uniform
-from .trimesh import TriMesh, edge_frames
+from .trimesh import FaceCover, TriMesh, edge_frames
 
 
 @dataclass(frozen=True)
@@ -79,9 +79,9 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     ref_points = np.vstack([sample_uniform(reference, samples, seed)[1], reference.V[reference.is_referenced]])
     surface = _bilinear_surface(V, faces) if tri is not None else None
     own_points = np.vstack([sample_uniform(surface, samples, seed + 1)[1], V]) if tri is not None else V
-    d_to_ref = np.linalg.norm(own_points - closest_points(reference, own_points), axis=1).max()
+    d_to_ref = np.linalg.norm(own_points - closest_points(reference, own_points, exact=True), axis=1).max()
     if tri is not None:
-        d_from_ref = np.linalg.norm(ref_points - closest_points(surface, ref_points), axis=1).max()
+        d_from_ref = np.linalg.norm(ref_points - closest_points(surface, ref_points, exact=True), axis=1).max()
     else:
         d_from_ref = cKDTree(own_points).query(ref_points)[0].max()
     flipped = int(flipped_polygons(V, faces, reference).sum())
@@ -108,8 +108,8 @@ class _Triangles:
         self.face_areas = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
 
     @cached_property
-    def barycenter_tree(self):
-        return cKDTree(self.barycenters)
+    def face_cover(self):
+        return FaceCover(self.V, self.F)
 
     @cached_property
     def edge_frames(self):
@@ -190,36 +190,87 @@ def polygons_by_degree(faces):
     return groups
 
 
-def closest_points(mesh, points, candidates=16):
-    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3), among its
-    ``candidates`` faces with the nearest barycenters (a nearest barycenter alone can lie
-    across a thin part of a coarse mesh)."""
-    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates)[1]
+def closest_points(mesh, points, candidates=16, exact=False):
+    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3), among the
+    faces of its ``candidates`` nearest cover points (a nearest barycenter alone can lie
+    across a thin part of a coarse mesh); certainly the nearest with ``exact`` (slower;
+    see :func:`_closest`)."""
+    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)[1]
 
 
-def _closest_faces(mesh, points, candidates=16):
-    """(k,) int64 the face of a TriMesh nearest to every point (k, 3), among its
-    ``candidates`` faces with the nearest barycenters."""
-    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates)[0]
+def _closest_faces(mesh, points, candidates=16, exact=False):
+    """(k,) int64 the face of a TriMesh nearest to every point (k, 3), as
+    :func:`closest_points` finds it."""
+    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)[0]
 
 
 _CHUNK = 8192  # points per batch of the closest-point search (its arrays hold some 600 floats a point)
+_PAIRS = _CHUNK * 16  # point-face pairs per batch when the search widens
 
 
-def _closest(mesh, points, candidates):
+def _closest(mesh, points, candidates, exact=False):
     """((k,) int64 faces, (k, 3) float64 points, ((k,) float64 v, (k,) float64 w)): the
     nearest point of a TriMesh to every point, ``a + v ab + w ac`` on its face (see
-    :func:`edge_frames`), searched on the faces with the ``candidates`` nearest
-    barycenters."""
+    :func:`edge_frames`), among the faces of the nearest points of every level of the
+    mesh's :class:`FaceCover` (``candidates`` in all, at least 8 a level).
+
+    With ``exact``, a face none of whose points in a level is among them can only be
+    nearer if the farthest of those lies within the distance found plus the level's
+    reach; where that may be, the search widens (four times as many points) until it
+    cannot, so the nearest point is certain."""
     if len(points) > _CHUNK:
-        parts = [_closest(mesh, points[i:i + _CHUNK], candidates) for i in range(0, len(points), _CHUNK)]
+        parts = [_closest(mesh, points[i:i + _CHUNK], candidates, exact) for i in range(0, len(points), _CHUNK)]
         return (np.concatenate([f for f, _, _ in parts]), np.concatenate([q for _, q, _ in parts]),
                 tuple(np.concatenate([c[i] for _, _, c in parts]) for i in range(2)))
     if len(points) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), (np.zeros(0), np.zeros(0))
-    k = min(candidates, mesh.n_faces)
-    _, near = mesh.barycenter_tree.query(points, k=k)
-    near = near.reshape(len(points), k)
+    levels = mesh.face_cover.levels
+    first = max(8, candidates // len(levels))
+    found = [tree.query(points, k=min(first, len(owner))) for tree, owner, _ in levels]
+    near = np.concatenate([owner[i].reshape(len(points), -1) for (_, owner, _), (_, i) in zip(levels, found)], axis=1)
+    face, foot, v, w, d2 = _nearest_candidates(mesh, points, near)
+    if not exact:
+        return face, foot, (v, w)
+    for (tree, owner, reach), (reached, _) in zip(levels, found):
+        k = min(first, len(owner))
+        # faces whose points are all further than the k-th lie at least that far minus
+        # the reach away
+        open_ = np.flatnonzero(reached.reshape(len(points), k)[:, -1] - reach < np.sqrt(d2)) if k < len(owner) else []
+        while len(open_):
+            k = min(4 * k, len(owner))
+            step = max(1, _PAIRS // k)
+            still = []
+            for i in range(0, len(open_), step):
+                ids = open_[i:i + step]
+                reached, near = tree.query(points[ids], k=k)
+                _take_nearer(mesh, points, ids, owner[near.reshape(len(ids), k)], face, foot, v, w, d2)
+                if k < len(owner):
+                    still.append(ids[reached.reshape(len(ids), k)[:, -1] - reach < np.sqrt(d2[ids])])
+            open_ = np.concatenate(still) if still else []
+    return face, foot, (v, w)
+
+
+def _take_nearer(mesh, points, ids, near, face, foot, v, w, d2):
+    """Where a face of ``near`` ((len(ids), c) int64, repeats allowed) holds a nearer
+    point for the points ``ids``, take it into face, foot, v, w, d2 (updated in place).
+    Every distinct (point, face) pair is measured once."""
+    near = np.sort(near, axis=1)
+    distinct = np.ones(near.shape, dtype=bool)
+    distinct[:, 1:] = near[:, 1:] != near[:, :-1]
+    row, col = np.nonzero(distinct)
+    f, q, vv, ww, dd = _nearest_candidates(mesh, points[ids[row]], near[row, col][:, None])
+    order = np.lexsort((dd, row))
+    first = order[np.r_[True, row[order][1:] != row[order][:-1]]]  # each point's nearest pair
+    better = dd[first] < d2[ids[row[first]]]
+    first = first[better]
+    at = ids[row[first]]
+    face[at], foot[at], v[at], w[at], d2[at] = f[first], q[first], vv[first], ww[first], dd[first]
+
+
+def _nearest_candidates(mesh, points, near):
+    """The nearest point to every point (k, 3) on its candidate faces ``near`` ((k, c)
+    int64): (k,) int64 faces, (k, 3) float64 points, (k,) float64 v and w (the point is
+    ``a + v ab + w ac``), (k,) float64 squared distances."""
     a, ab, ac, gram = mesh.edge_frames
     a, ab, ac = a[near], ab[near], ac[near]  # (k, c, 3)
     aa, bc, cc = (gram[near, i] for i in range(3))  # ab.ab, ab.ac, ac.ac: (k, c)
@@ -245,7 +296,9 @@ def _closest(mesh, points, candidates):
     for where, rv, rw in reversed(regions):
         v, w = np.where(where, rv, v), np.where(where, rw, w)
     offset = ap - v[:, :, None] * ab - w[:, :, None] * ac  # p minus its foot
-    nearest = np.argmin(np.einsum("ijk,ijk->ij", offset, offset), axis=1)
+    squared = np.einsum("ijk,ijk->ij", offset, offset)
+    nearest = np.argmin(squared, axis=1)
     rows = np.arange(len(points))
-    return near[rows, nearest], points - offset[rows, nearest], (v[rows, nearest], w[rows, nearest])
+    return (near[rows, nearest], points - offset[rows, nearest], v[rows, nearest], w[rows, nearest],
+            squared[rows, nearest])
 

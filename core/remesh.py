@@ -96,15 +96,29 @@ def _on_boundary(mesh, polygons):
 
 
 def _polygon_edges(n_vertices, faces):
-    """((k, 2) int64 the undirected edges of polygons, (n_vertices,) bool the vertices on
-    edges that only one polygon uses)."""
+    """((k, 2) int64 the undirected edges of polygons, (k,) bool those only one polygon
+    uses, (n_vertices,) bool the vertices on them)."""
     ends = [np.zeros((0, 2), np.int64)]
     for _, corners in polygons_by_degree(faces):
         ends.append(np.stack([corners, np.roll(corners, -1, axis=1)], axis=2).reshape(-1, 2))
     edges, uses = np.unique(np.sort(np.concatenate(ends), axis=1), axis=0, return_counts=True)
     on_boundary = np.zeros(n_vertices, dtype=bool)
     on_boundary[edges[uses == 1].ravel()] = True
-    return edges, on_boundary
+    return edges, uses == 1, on_boundary
+
+
+def _closest_on_boundary(mesh, points, candidates=8):
+    """(k, 3) float64 the point of the input's boundary nearest to every point (k, 3),
+    among the ``candidates`` boundary edges with the nearest midpoints."""
+    ends = mesh.EV[mesh.is_boundary_edge]
+    a, b = mesh.V[ends[:, 0]], mesh.V[ends[:, 1]]
+    k = min(candidates, len(ends))
+    near = cKDTree(0.5 * (a + b)).query(points, k=k)[1].reshape(len(points), k)
+    d = b[near] - a[near]  # (k_points, k, 3)
+    t = np.einsum("pkx,pkx->pk", points[:, None, :] - a[near], d) / np.maximum(np.einsum("pkx,pkx->pk", d, d), 1e-300)
+    feet = a[near] + np.clip(t, 0.0, 1.0)[..., None] * d
+    best = np.argmin(np.linalg.norm(feet - points[:, None, :], axis=2), axis=1)
+    return feet[np.arange(len(points)), best]
 
 
 def _unbend(mesh, V, faces, edges, on_boundary, rounds=8, step=0.25):
@@ -289,14 +303,17 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     return None, False
 
 
-def _fit_to_surface(mesh, V, faces, held):
+def _fit_to_surface(mesh, V, faces, held, boundary_edges):
     """(n, 3) float64 vertices moved off the input surface so that the polygons follow it
     as closely in their middles as at their corners: every vertex moves against half the
     mean offset from the surface of the centroids of the polygons around it. A polygon's
     middle sags below a convex surface by its bend when its corners lie on it; fitted, the
     corners lie above by half as much and the middle below by the other half, the least
-    largest distance where the surface bends alike around. ``held`` (n,) bool vertices
-    stay; moves that turn a polygon over are taken back."""
+    largest distance where the surface bends alike around. The vertices of the output's
+    boundary edges ((b, 2) int64) do the same with the input's boundary: they move against
+    half the mean offset of their edges' midpoints from it, so that the edges straddle a
+    curved boundary instead of cutting inside it. ``held`` (n,) bool vertices stay; moves
+    that turn a polygon over are taken back."""
     if not len(faces):
         return V
     ids = np.concatenate([np.asarray(f, dtype=np.int64) for f in faces])
@@ -308,6 +325,13 @@ def _fit_to_surface(mesh, V, faces, held):
     offset = np.zeros_like(V)
     np.add.at(offset, ids, sag[owner])
     fitted = V - 0.5 * offset / np.maximum(np.bincount(ids, minlength=len(V)), 1)[:, None]
+    if len(boundary_edges) and mesh.is_boundary_edge.any():
+        middles = V[boundary_edges].mean(axis=1)
+        sag = middles - _closest_on_boundary(mesh, middles)
+        ends = boundary_edges.ravel()
+        offset = np.stack([np.bincount(ends, np.repeat(sag[:, x], 2), minlength=len(V)) for x in range(3)], axis=1)
+        count = np.bincount(ends, minlength=len(V))
+        fitted[count > 0] = V[count > 0] - 0.5 * offset[count > 0] / count[count > 0, None]
     fitted[held] = V[held]
     for _ in range(4):  # each round takes back the moves around the polygons turned over
         turned = np.flatnonzero(flipped_polygons(fitted, faces, mesh))
@@ -361,9 +385,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     fit_surface : bool
         Place the vertices slightly off the input surface, on its convex side, so that
         the quads' middles stray from it no more than their corners (about half the
-        distance of quads with their corners on it where it is curved; spike tips and the
-        boundary stay where they are; see :func:`_fit_to_surface`). False: every vertex on
-        the surface.
+        distance of quads with their corners on it where it is curved), and the boundary
+        vertices likewise off a curved boundary, on its outer side; spike tips stay where
+        they are (see :func:`_fit_to_surface`). False: every vertex on the surface, the
+        boundary's on the input's boundary.
     injective : bool
         Remove fold-overs from the parameterization before meshing (see
         :func:`seamless_integration`); folds make overlapping, non-manifold quads.
@@ -464,7 +489,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
     creases = (exact & ~mesh.is_boundary_edge) | detected
-    edges, on_boundary = _polygon_edges(len(polygons.V), polygons.faces)
+    edges, outer, on_boundary = _polygon_edges(len(polygons.V), polygons.faces)
     V = _snap_to_tips(mesh, polygons.V, polygons.faces, on_boundary, _SNAP_REACH * spacing)
     held = _held_vertices(mesh, V, on_boundary, creases, _HOLD_NEAR_SHARP * spacing, spacing, _TIP_DEFECT)
     V = _square_up(mesh, V, polygons.faces, held)
@@ -479,7 +504,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if fit_surface:
         tips = mesh.V[_spike_tips(mesh)]
         on_tip = cKDTree(tips).query(V)[0] == 0 if len(tips) else np.zeros(len(V), dtype=bool)
-        V = _fit_to_surface(mesh, V, polygons.faces, on_tip | on_boundary)
+        V = _fit_to_surface(mesh, V, polygons.faces, on_tip, edges[outer])
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

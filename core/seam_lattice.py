@@ -1,4 +1,5 @@
-"""The integer lattice of seamless rounding.
+"""The seam conditions of seamless integration, solved exactly: the integer lattice of
+the rounding, and a basis of the real solutions.
 
 Seamless integration asks for integer translations tau_e across the cut edges and, for
 pure-quad results, integer function values at the singular vertices. The seam
@@ -15,6 +16,9 @@ integer elimination on the cut graph. :class:`SeamLattice` then tells, for any o
 variables, which integers it may still take (``offset_k + g Z``, g the gcd of its basis
 row) and fixes one, updating the lattice by unimodular column operations, so that every
 choice stays extendable to a full integer solution.
+
+:func:`seam_basis` eliminates the same conditions for the solver: every real solution
+as ``x = T y``, y the values at one copy per vertex and one translation per cut path.
 """
 
 import numpy as np

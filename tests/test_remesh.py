@@ -352,14 +352,15 @@ def test_open_meshes_remesh_to_pure_quads_with_the_boundary_on_isolines(name, ta
     assert quality.boundary_loops == len(mesh.boundary_loops)
     assert quality.euler_characteristic == mesh.euler_characteristic
     assert quality.hausdorff_symmetric < 0.01
-    # the output's boundary vertices lie on the input's boundary edges
+    # the output's boundary vertices lie on the input's boundary edges, fitted off them
+    # by half the sag of the output's boundary edges
     out = core.TriMesh(result.V, np.array([[f[0], f[i], f[i + 1]] for f in result.faces for i in (1, 2)]))
     ends = mesh.V[mesh.EV[mesh.is_boundary_edge]]  # (b, 2, 3)
     p = out.V[out.is_boundary_vertex][:, None, :]
     e = ends[None, :, 1] - ends[None, :, 0]
     t = np.clip(np.einsum("ijk,ijk->ij", p - ends[None, :, 0], e) / np.einsum("ijk,ijk->ij", e, e), 0, 1)
     distance = np.linalg.norm(p - (ends[None, :, 0] + t[..., None] * e), axis=2).min(axis=1)
-    assert distance.max() < 1e-9 * mesh.bounding_box_diagonal
+    assert distance.max() < 3e-3 * mesh.bounding_box_diagonal
 
 
 def test_smooth_parts_are_squared_longer(monkeypatch):
@@ -398,3 +399,55 @@ def test_squaring_straightens_corners_and_keeps_vertices_on_the_surface():
     np.testing.assert_array_equal(squared[idx(3, 3)], jittered[idx(3, 3)])
     assert np.abs(squared[:, 2]).max() < 1e-12  # on the surface
 
+
+
+def _open_cylinder(segments, rings, height):
+    """TriMesh of the unit-radius open cylinder of ``rings`` bands of long triangles."""
+    t = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    z = np.linspace(-height / 2, height / 2, rings + 1)
+    V = np.c_[np.tile(np.cos(t), rings + 1), np.tile(np.sin(t), rings + 1), np.repeat(z, segments)]
+    ring = np.arange(segments)
+    rows = np.arange(rings)[:, None] * segments
+    a, b = (rows + ring).ravel(), (rows + (ring + 1) % segments).ravel()
+    return core.TriMesh(V, np.r_[np.c_[a, b, b + segments], np.c_[a, b + segments, a + segments]])
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_closest_points_among_long_thin_triangles(exact):
+    # the bench's open cylinder: triangles 30 times longer than wide, whose barycenters
+    # lie far from most of their points, so that the nearest barycenters miss the face
+    mesh = _open_cylinder(256, 4, 3.0)
+    rng = np.random.default_rng(5)
+    t, z = rng.uniform(0, 2 * np.pi, 400), rng.uniform(-1.5, 1.5, 400)
+    points = np.c_[np.cos(t), np.sin(t), z] * np.r_[rng.uniform(0.99, 1.01, 400)][:, None] ** [1, 1, 0]
+    everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
+    truth = np.array([core.quality._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
+    found = core.quality.closest_points(mesh, points, exact=exact)
+    np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
+    barycenters_only = mesh.barycenter_tree.query(points, k=16)[1]
+    assert np.any(core.quality._nearest_candidates(mesh, points, barycenters_only)[4] > truth + 1e-8)
+
+
+def test_exact_closest_points_certify_the_nearest_face():
+    mesh = load_mesh("decimated-knight.off")  # large flat triangles next to small ones
+    rng = np.random.default_rng(2)
+    points = mesh.V[rng.choice(mesh.n_vertices, 300)] + rng.normal(size=(300, 3)) * 0.02 * mesh.bounding_box_diagonal
+    everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
+    truth = np.array([core.quality._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
+    found = core.quality.closest_points(mesh, points, exact=True)
+    np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
+
+
+def test_the_boundary_is_fitted_like_the_surface():
+    # a coarse open cylinder's rims: unfitted, the rim edges cut inside the input's rim
+    # by their sag; fitted, their corners lie outside and the edges straddle it
+    mesh = _open_cylinder(256, 4, 3.0)
+    results = [core.quad_remesh(mesh, 400, fit_surface=fit) for fit in (False, True)]
+    assert all(r.pure_quad for r in results)
+    rim = [np.abs(np.abs(r.V[:, 2]) - 1.5) < 1e-9 for r in results]
+    radius = [np.linalg.norm(r.V[k][:, :2], axis=1) for r, k in zip(results, rim)]
+    assert np.all((radius[0] > np.cos(np.pi / 256) - 1e-9) & (radius[0] < 1 + 1e-9))  # unfitted: on the rim
+    assert radius[1].min() > 1.0  # fitted: outside it
+    on, fitted = (core.mesh_quality(r.V, r.faces, mesh, samples=20_000) for r in results)
+    assert fitted.flipped_faces == 0
+    assert fitted.hausdorff_symmetric < 0.75 * on.hausdorff_symmetric
