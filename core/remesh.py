@@ -31,6 +31,12 @@ _SMOOTH_DEFECT = 0.1  # radians of angle defect within a grid spacing that the l
 _SMOOTH_ROUNDS = 8  # later squaring rounds, away from creases and curved spots
 _SNAP_DEFECT = 1.0  # radians: input vertices this sharp keep an output vertex on them
 _SNAP_REACH = 0.75  # grid spacings an output vertex may move to reach a tip
+# Creases this sharp (knife edges) keep output vertices on them. A vertex moved onto a
+# crease distorts the quads around it, which pays only where quads across the crease
+# would cut off most of it (decimated knight at 3,000 quads: from 60 degrees the mean
+# angle deviation grows by 0.9 degrees, from 110 by 0.08, for the same -0.33% Hausdorff).
+_SNAP_CREASE = np.radians(110)
+_CREASE_REACH = 0.5  # grid spacings an output vertex may move to reach such a crease
 _MAX_TURN = np.radians(20)  # across one edge, beyond which soft feature alignment is dropped
 _UNIT_FLOW = 3.0  # squared grid spacings of heat flow per step towards a unit field (unit_power_field)
 
@@ -107,10 +113,10 @@ def _polygon_edges(n_vertices, faces):
     return edges, uses == 1, on_boundary
 
 
-def _closest_on_boundary(mesh, points, candidates=8):
-    """(k, 3) float64 the point of the input's boundary nearest to every point (k, 3),
-    among the ``candidates`` boundary edges with the nearest midpoints."""
-    ends = mesh.EV[mesh.is_boundary_edge]
+def _closest_on_edges(mesh, chosen, points, candidates=8):
+    """(k, 3) float64 the point of the chosen input edges ((nE,) bool) nearest to every
+    point (k, 3), among the ``candidates`` chosen edges with the nearest midpoints."""
+    ends = mesh.EV[chosen]
     a, b = mesh.V[ends[:, 0]], mesh.V[ends[:, 1]]
     k = min(candidates, len(ends))
     near = cKDTree(0.5 * (a + b)).query(points, k=k)[1].reshape(len(points), k)
@@ -119,6 +125,61 @@ def _closest_on_boundary(mesh, points, candidates=8):
     feet = a[near] + np.clip(t, 0.0, 1.0)[..., None] * d
     best = np.argmin(np.linalg.norm(feet - points[:, None, :], axis=2), axis=1)
     return feet[np.arange(len(points)), best]
+
+
+def _snap_to_creases(mesh, V, faces, edges, movable, creases, reach):
+    """(n, 3) float64 vertices with sharp creases kept: every ``movable`` output vertex
+    within ``reach`` of a crease ((nE,) bool input edges) moves onto its nearest point,
+    unless a neighbour along an output edge ((k, 2) int64) that also moves would come
+    within half their distance of it (two rows of the grid on either side of a crease
+    would collapse onto it): then only the nearer of the two moves. Moves that turn a
+    polygon over are taken back. Quads across a crease otherwise cut it off."""
+    V = np.array(V, dtype=np.float64)
+    candidates = np.flatnonzero(movable)
+    if not creases.any() or not len(candidates):
+        return V
+    feet = _closest_on_edges(mesh, creases, V[candidates])
+    distance = np.linalg.norm(feet - V[candidates], axis=1)
+    near = distance < reach
+    candidates, feet, distance = candidates[near], feet[near], distance[near]
+    target = np.full((len(V), 3), np.nan)
+    target[candidates] = feet
+    gap = np.full(len(V), np.inf)
+    gap[candidates] = distance
+    both = np.flatnonzero(np.isfinite(gap[edges[:, 0]]) & np.isfinite(gap[edges[:, 1]]))
+    u, w = edges[both, 0], edges[both, 1]
+    collapsing = (np.linalg.norm(target[u] - target[w], axis=1) < 0.5 * np.linalg.norm(V[u] - V[w], axis=1))
+    farther = np.where(gap[u[collapsing]] > gap[w[collapsing]], u[collapsing], w[collapsing])
+    moving = np.zeros(len(V), dtype=bool)
+    moving[candidates] = True
+    moving[farther] = False
+    snapped = V.copy()
+    snapped[moving] = target[moving]
+    for _ in range(4):  # each round takes back the moves around polygons turned over or squeezed
+        back = np.zeros(len(V), dtype=bool)
+        for _, corners in polygons_by_degree(faces):
+            touched = corners[moving[corners].any(axis=1)]
+            if not len(touched):
+                continue
+            bad = _squeezed(V[touched], snapped[touched])
+            bad |= flipped_polygons(snapped, list(touched), mesh) & ~flipped_polygons(V, list(touched), mesh)
+            back[touched[bad].ravel()] = True
+        back &= moving
+        if not back.any():
+            break
+        snapped[back], moving[back] = V[back], False
+    return snapped
+
+
+def _squeezed(before, after, ratio=0.3):
+    """(k,) bool polygons ((k, d, 3) corners before and after a move) one of whose
+    corners' triangles (with the corners either side) shrank below ``ratio`` times its
+    area before: corners moved onto one point or one line."""
+
+    def corner_areas(P):
+        return np.linalg.norm(np.cross(np.roll(P, -1, axis=1) - P, np.roll(P, 1, axis=1) - P), axis=2)
+
+    return np.any(corner_areas(after) < ratio * corner_areas(before), axis=1)
 
 
 def _unbend(mesh, V, faces, edges, on_boundary, rounds=8, step=0.25):
@@ -196,6 +257,12 @@ def _held_vertices(mesh, V, on_boundary, sharp, reach, tip_reach, tip_defect):
         points = np.repeat(a, samples, axis=0) * (1 - t[:, None]) + np.repeat(b, samples, axis=0) * t[:, None]
         held |= cKDTree(points).query(V)[0] < reach
     return held
+
+
+def _on_tips(mesh, V):
+    """(n,) bool output vertices that lie on a spike tip."""
+    tips = mesh.V[_spike_tips(mesh)]
+    return cKDTree(tips).query(V)[0] == 0 if len(tips) else np.zeros(len(V), dtype=bool)
 
 
 def _spike_tips(mesh):
@@ -327,7 +394,7 @@ def _fit_to_surface(mesh, V, faces, held, boundary_edges):
     fitted = V - 0.5 * offset / np.maximum(np.bincount(ids, minlength=len(V)), 1)[:, None]
     if len(boundary_edges) and mesh.is_boundary_edge.any():
         middles = V[boundary_edges].mean(axis=1)
-        sag = middles - _closest_on_boundary(mesh, middles)
+        sag = middles - _closest_on_edges(mesh, mesh.is_boundary_edge, middles)
         ends = boundary_edges.ravel()
         offset = np.stack([np.bincount(ends, np.repeat(sag[:, x], 2), minlength=len(V)) for x in range(3)], axis=1)
         count = np.bincount(ends, minlength=len(V))
@@ -491,6 +558,9 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     creases = (exact & ~mesh.is_boundary_edge) | detected
     edges, outer, on_boundary = _polygon_edges(len(polygons.V), polygons.faces)
     V = _snap_to_tips(mesh, polygons.V, polygons.faces, on_boundary, _SNAP_REACH * spacing)
+    keen = (exact & ~mesh.is_boundary_edge) | sharp_edges(mesh, _SNAP_CREASE)
+    V = _snap_to_creases(mesh, V, polygons.faces, edges, ~on_boundary & ~_on_tips(mesh, V), keen,
+                         _CREASE_REACH * spacing)
     held = _held_vertices(mesh, V, on_boundary, creases, _HOLD_NEAR_SHARP * spacing, spacing, _TIP_DEFECT)
     V = _square_up(mesh, V, polygons.faces, held)
     # away from creases and curved spots squaring goes on (smooth parts take longer),
@@ -502,9 +572,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     V = _square_up(mesh, V, polygons.faces, held, rounds=_SMOOTH_ROUNDS)
     V = _unbend(mesh, V, polygons.faces, edges, on_boundary)
     if fit_surface:
-        tips = mesh.V[_spike_tips(mesh)]
-        on_tip = cKDTree(tips).query(V)[0] == 0 if len(tips) else np.zeros(len(V), dtype=bool)
-        V = _fit_to_surface(mesh, V, polygons.faces, on_tip, edges[outer])
+        kept = _on_tips(mesh, V)  # and the vertices on keen creases
+        if keen.any():
+            kept |= np.linalg.norm(_closest_on_edges(mesh, keen, V) - V, axis=1) < 1e-12 * mesh.bounding_box_diagonal
+        V = _fit_to_surface(mesh, V, polygons.faces, kept, edges[outer])
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

@@ -451,3 +451,24 @@ def test_the_boundary_is_fitted_like_the_surface():
     on, fitted = (core.mesh_quality(r.V, r.faces, mesh, samples=20_000) for r in results)
     assert fitted.flipped_faces == 0
     assert fitted.hausdorff_symmetric < 0.75 * on.hausdorff_symmetric
+
+
+
+def test_knife_edges_keep_output_vertices_on_them(monkeypatch):
+    # quads across a crease over which the surface turns by more than 110 degrees cut it
+    # off: the decimated knight's largest distance at 3,000 quads (1.09%) lay on one
+    from core.remesh import _closest_on_edges
+
+    mesh = load_mesh("decimated-knight.off")
+    knife = core.sharp_edges(mesh, core.remesh._SNAP_CREASE)
+
+    def on_knife(V):
+        return int(np.sum(np.linalg.norm(_closest_on_edges(mesh, knife, V) - V, axis=1) < 1e-12))
+
+    snapped = core.quad_remesh(mesh, 3000)
+    monkeypatch.setattr(core.remesh, "_SNAP_CREASE", np.pi)
+    crossing = core.quad_remesh(mesh, 3000)
+    q_snapped, q_crossing = (core.mesh_quality(r.V, r.faces, mesh, samples=40_000) for r in (snapped, crossing))
+    assert snapped.pure_quad and q_snapped.manifold and q_snapped.flipped_faces == 0
+    assert on_knife(snapped.V) > 2 * on_knife(crossing.V)
+    assert q_snapped.hausdorff_symmetric < 0.85 * q_crossing.hausdorff_symmetric
