@@ -128,12 +128,13 @@ def _closest_on_edges(mesh, chosen, points, candidates=8):
 
 
 def _snap_to_creases(mesh, V, faces, edges, movable, creases, reach):
-    """(n, 3) float64 vertices with sharp creases kept: every ``movable`` output vertex
+    """(n, 3) float64 vertices with knife edges kept: every ``movable`` output vertex
     within ``reach`` of a crease ((nE,) bool input edges) moves onto its nearest point,
     unless a neighbour along an output edge ((k, 2) int64) that also moves would come
     within half their distance of it (two rows of the grid on either side of a crease
     would collapse onto it): then only the nearer of the two moves. Moves that turn a
-    polygon over are taken back. Quads across a crease otherwise cut it off."""
+    polygon over or squeeze it are taken back (:func:`_moved_unless_spoilt`). Quads
+    across a crease otherwise cut it off."""
     V = np.array(V, dtype=np.float64)
     candidates = np.flatnonzero(movable)
     if not creases.any() or not len(candidates):
@@ -153,22 +154,30 @@ def _snap_to_creases(mesh, V, faces, edges, movable, creases, reach):
     moving = np.zeros(len(V), dtype=bool)
     moving[candidates] = True
     moving[farther] = False
-    snapped = V.copy()
-    snapped[moving] = target[moving]
-    for _ in range(4):  # each round takes back the moves around polygons turned over or squeezed
+    return _moved_unless_spoilt(mesh, V, faces, target, moving)
+
+
+def _moved_unless_spoilt(mesh, V, faces, target, moving, rounds=4):
+    """(n, 3) float64 V with the ``moving`` vertices ((n,) bool) at ``target`` ((n, 3)),
+    except around polygons the moves turn over or squeeze onto a line (see
+    :func:`_squeezed`): each round takes the moves of their corners back."""
+    moving = moving.copy()
+    moved = V.copy()
+    moved[moving] = target[moving]
+    for _ in range(rounds):
         back = np.zeros(len(V), dtype=bool)
         for _, corners in polygons_by_degree(faces):
             touched = corners[moving[corners].any(axis=1)]
             if not len(touched):
                 continue
-            bad = _squeezed(V[touched], snapped[touched])
-            bad |= flipped_polygons(snapped, list(touched), mesh) & ~flipped_polygons(V, list(touched), mesh)
+            bad = _squeezed(V[touched], moved[touched])
+            bad |= flipped_polygons(moved, list(touched), mesh) & ~flipped_polygons(V, list(touched), mesh)
             back[touched[bad].ravel()] = True
         back &= moving
         if not back.any():
             break
-        snapped[back], moving[back] = V[back], False
-    return snapped
+        moved[back], moving[back] = V[back], False
+    return moved
 
 
 def _squeezed(before, after, ratio=0.3):
@@ -274,7 +283,8 @@ def _snap_to_tips(mesh, V, faces, on_boundary, reach):
     """(n, 3) float64 vertices with spike tips kept: for every inner input vertex whose
     angle defect exceeds 1 rad (sharpest first), the nearest output vertex off the
     output's boundary (``on_boundary``) within ``reach`` not yet taken moves onto it
-    (quads around a spike otherwise cut its tip), unless that turns a polygon over."""
+    (quads around a spike otherwise cut its tip), unless that turns a polygon over or
+    squeezes it (:func:`_moved_unless_spoilt`)."""
     V = np.array(V, dtype=np.float64)
     tips = _spike_tips(mesh)
     inner = np.flatnonzero(~on_boundary)
@@ -283,21 +293,14 @@ def _snap_to_tips(mesh, V, faces, on_boundary, reach):
     tips = tips[np.argsort(-mesh.angle_defects[tips], kind="stable")]
     distance, nearest = cKDTree(V[inner]).query(mesh.V[tips])
     taken = np.zeros(len(inner), dtype=bool)
-    snapped = V.copy()
+    target = V.copy()
     for tip, d, k in zip(tips, distance, nearest):  # a few tips per mesh
         if d < reach and not taken[k]:
             taken[k] = True
-            snapped[inner[k]] = mesh.V[tip]
-    # a move that turns a polygon over is taken back
-    moved = np.zeros(len(V), dtype=bool)
-    moved[inner[taken]] = True
-    around = [f for f in faces if moved[f].any()]
-    turned = flipped_polygons(snapped, around, mesh) & ~flipped_polygons(V, around, mesh)
-    back = np.zeros(len(V), dtype=bool)
-    for i in np.flatnonzero(turned):
-        back[around[i]] = True
-    snapped[back] = V[back]
-    return snapped
+            target[inner[k]] = mesh.V[tip]
+    moving = np.zeros(len(V), dtype=bool)
+    moving[inner[taken]] = True
+    return _moved_unless_spoilt(mesh, V, faces, target, moving)
 
 
 def _smoothed(bundle, values, rounds):
