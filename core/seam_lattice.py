@@ -106,6 +106,19 @@ def _unimodular_integer(Q):
     return Qi.astype(np.int64)
 
 
+def _seam_relations(n, vertex, wf, wg, edge, Q_edge):
+    """:func:`_vertex_relations` of the seam conditions, or None where the shifts are not
+    integer unimodular matrices or a vertex's copies form two loops."""
+    Q = _unimodular_integer(np.asarray(Q_edge))
+    if Q is None:
+        return None
+    Qinv = np.rint(np.linalg.inv(Q)).astype(np.int64) if len(Q) else Q
+    try:
+        return _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv)
+    except _NotIntegral:
+        return None
+
+
 def _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv):
     """Express every cut copy of every cut vertex through the vertex's root copy.
 
@@ -201,14 +214,10 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
     reduction whose shifts are not integer unimodular matrices, a component mixed with
     others across the cut, or coefficients too large), where rounding goes on without it.
     """
-    Q = _unimodular_integer(np.asarray(Q_edge))
-    if Q is None:
+    found = _seam_relations(n, vertex, wf, wg, edge, Q_edge)
+    if found is None:
         return None
-    Qinv = np.rint(np.linalg.inv(Q)).astype(np.int64) if len(Q) else Q
-    try:
-        copies, relations = _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv)
-    except _NotIntegral:
-        return None
+    copies, relations = found
     eye = np.eye(n, dtype=np.int64)
 
     def copy_of(w):
@@ -334,14 +343,10 @@ def seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, to_original):
     eliminated exactly (shifts that are not integer unimodular matrices, or a vertex whose
     copies form two loops).
     """
-    Q = _unimodular_integer(np.asarray(Q_edge))
-    if Q is None:
+    found = _seam_relations(n, vertex, wf, wg, edge, Q_edge)
+    if found is None:
         return None
-    Qinv = np.rint(np.linalg.inv(Q)).astype(np.int64) if len(Q) else Q
-    try:
-        copies, relations = _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv)
-    except _NotIntegral:
-        return None
+    copies, relations = found
     to_original = np.asarray(to_original, dtype=np.int64)
     n_vertices = int(to_original.max()) + 1 if to_original.size else 0
     n_tau = n * k_cut
