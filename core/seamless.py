@@ -258,17 +258,19 @@ class _SeamSystem:
     """min x^T A x / 2 - b^T x subject to C x = 0 and fixed values of chosen variables.
 
     With a ``basis`` T of the seam conditions' solutions (:func:`seam_basis`) it is solved
-    over y, x = T y, under the rows of C that T does not satisfy (the loops around cones,
-    the gauge, the boundary isolines): a system with one unknown per vertex and function
-    instead of one per cut copy, without the seam conditions, with half the fill.
-    ``solve`` and ``violation`` speak of x either way.
+    over z, x = T N z, N a basis of the solutions of the rows of C that T does not
+    satisfy (the loops around cones, the gauge, the boundary isolines): a positive-
+    definite system with one unknown per vertex and function instead of one per cut
+    copy, and no constraints (about half the fill of the constrained one). Should its
+    factorization fail, the constrained system is solved instead. ``solve`` and
+    ``violation`` speak of x either way.
     """
 
     def __init__(self, A, C, b, basis):
-        self.C = C
+        self.A, self.C, self.b = A, C, b
         self.basis = basis
         if basis is None:
-            self.solver = ConstrainedSolver(A, C, b, np.zeros(C.shape[0]), _regularizer(A))
+            self.solver = self._constrained()
             return
         C_y = (C @ basis).tocsr()
         C_y.data[np.abs(C_y.data) < 1e-12] = 0
@@ -280,8 +282,16 @@ class _SeamSystem:
                                         _regularizer(A_z), fixing=basis)
 
     def solve(self, fixed_cols=(), fixed_vals=()):
-        y = self.solver.solve(fixed_cols, fixed_vals)
-        return y if self.basis is None else self.basis @ y
+        if self.basis is None:
+            return self.solver.solve(fixed_cols, fixed_vals)
+        try:
+            return self.basis @ self.solver.solve(fixed_cols, fixed_vals)
+        except RuntimeError:  # SuperLU: a singular factor
+            self.basis, self.solver = None, self._constrained()
+            return self.solver.solve(fixed_cols, fixed_vals)
+
+    def _constrained(self):
+        return ConstrainedSolver(self.A, self.C, self.b, np.zeros(self.C.shape[0]), _regularizer(self.A))
 
     def violation(self, x, fixed_cols=(), fixed_vals=()):
         """Largest violation of C x = 0 and of the fixed values by x."""

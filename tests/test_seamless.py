@@ -419,3 +419,19 @@ def test_null_space_basis_of_sparse_rows():
     assert np.linalg.matrix_rank(T.toarray()) == T.shape[1]
     untouched = np.setdiff1d(np.arange(n), np.concatenate(rows))
     assert np.all(np.diff(T[untouched].indptr) == 1)  # columns no row touches stay their own
+
+
+def test_a_failed_reduced_factorization_falls_back_to_the_constrained_system(monkeypatch):
+    from core import linear_solvers
+
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    kwargs = dict(scale=15 / field.bundle.mesh.bounding_box_diagonal, integral=True, round_singularities=True)
+    reduced = core.seamless_integration(field, **kwargs)
+
+    def singular(B):
+        raise RuntimeError("Factor is exactly singular")
+
+    monkeypatch.setattr(linear_solvers, "_splu", singular)  # the reduced system's symmetric factorization
+    fallen_back = core.seamless_integration(field, **kwargs)
+    np.testing.assert_allclose(fallen_back.functions, reduced.functions, atol=1e-7)
+    assert seam_residuals(fallen_back, field)[0] < 1e-9
