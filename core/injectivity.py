@@ -25,7 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .linear_solvers import ConstrainedSolver
+from .linear_solvers import ConstrainedSolver, regularizer
 
 
 def face_gradients(G, F):
@@ -222,8 +222,7 @@ def _null_space_projector(C):
     if C.shape[0] == 0:
         return lambda v: v
     M = (C @ C.T).tocsc()
-    delta = 1e-10 * max(abs(M.diagonal()).max(), 1.0)
-    lu = spla.splu(M + delta * sp.identity(M.shape[0], format="csc"), permc_spec="MMD_AT_PLUS_A")
+    lu = spla.splu(M + regularizer(M) * sp.identity(M.shape[0], format="csc"), permc_spec="MMD_AT_PLUS_A")
 
     def project(v):
         rhs = C @ v
@@ -329,7 +328,7 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, mar
                                   shape=(z.size, z.size))
         H = H.tocsr()
         try:
-            solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), 1e-10 * max(abs(H.diagonal()).max(), 1.0))
+            solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), regularizer(H))
         except RuntimeError:  # an exactly singular factorization: no step (see line_search)
             return np.full(len(y), np.nan)
         full = np.zeros(len(y))

@@ -83,6 +83,12 @@ class Factorization:
         return y[self._inverse_order]
 
 
+def regularizer(A):
+    """A diagonal shift small against A's largest diagonal entry (1e-10 of it, at least
+    1e-10): the constrained systems' -reg I block, or a shift for a singular Gram matrix."""
+    return 1e-10 * max(abs(A.diagonal()).max(initial=0.0), 1.0)
+
+
 def factorize(A, single_precision=None):
     """:class:`Factorization` of A (single precision with refinement for large A unless
     ``single_precision`` says otherwise)."""
@@ -122,7 +128,7 @@ class ConstrainedSolver:
         self._true_abs = abs(self._true)
         self._rhs = np.r_[self.b, self.d, np.asarray(vals, dtype=float)]
         self._base = list(cols)
-        self._slot = {}  # variable -> its column K^-1 e_j in self._store
+        self._slot = {}  # variable j -> its column K^-1 E_j^T in self._store
         self._store = np.empty((self.n + self.m, 0), order="F")  # columns contiguous
 
     def _column_slots(self, cols):
@@ -175,8 +181,9 @@ class ConstrainedSolver:
         W = self._store[:, :len(self._slot)]  # every stored column; the pending ones at slots
         E = self.fixing[cols]
         touched = np.unique(E.indices)  # E's rows are short: only these rows of W enter S
-        S = E[:, touched] @ W[np.ix_(touched, slots)] if k else None
+        S = None
         if k:
+            S = E[:, touched] @ W[np.ix_(touched, slots)]
             S = lu_factor(S + 1e-13 * np.abs(S).max() * np.eye(k))
 
         def apply(r1, r2):

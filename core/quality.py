@@ -1,7 +1,6 @@
 """Quality metrics of polygon (quad) meshes, against the surface they approximate."""
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -9,7 +8,7 @@ from scipy.spatial import cKDTree
 from .errors import DirectionalError
 from .mesh_io import PolygonMesh
 from .sampling import sample_uniform
-from .trimesh import FaceCover, TriMesh, edge_frames
+from .trimesh import TriangleSearch, TriMesh
 
 
 @dataclass(frozen=True)
@@ -96,7 +95,7 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     )
 
 
-class _Triangles:
+class _Triangles(TriangleSearch):
     """Triangles (V (n, 3) float64, F (m, 3) int64), not necessarily connected, with the
     attributes that closest-point search and sampling use."""
 
@@ -104,16 +103,7 @@ class _Triangles:
         self.V, self.F = V, F
         self.n_faces = len(F)
         P = V[F]
-        self.barycenters = P.mean(axis=1)
         self.face_areas = 0.5 * np.linalg.norm(np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]), axis=1)
-
-    @cached_property
-    def face_cover(self):
-        return FaceCover(self.V, self.F)
-
-    @cached_property
-    def edge_frames(self):
-        return edge_frames(self.V, self.F)
 
 
 def _bilinear_surface(V, faces, steps=4):

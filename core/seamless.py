@@ -21,7 +21,7 @@ from .combing import combing, cut_mesh_with_singularities
 from .elimination import null_space_basis
 from .errors import FieldError, UnsupportedError
 from .injectivity import branch_vertices, face_gradients, not_injective, untangle
-from .linear_solvers import ConstrainedSolver
+from .linear_solvers import ConstrainedSolver, regularizer
 from .seam_lattice import seam_basis, seam_lattice
 from .matching import principal_matching
 from .tangent_bundle import FaceTangentBundle
@@ -279,7 +279,7 @@ class _SeamSystem:
         A_z = (basis.T @ A @ basis).tocsr()
         self.basis = basis
         self.solver = ConstrainedSolver(A_z, sp.csr_matrix((0, A_z.shape[0])), basis.T @ b, np.zeros(0),
-                                        _regularizer(A_z), fixing=basis)
+                                        regularizer(A_z), fixing=basis)
 
     def solve(self, fixed_cols=(), fixed_vals=()):
         if self.basis is None:
@@ -291,7 +291,7 @@ class _SeamSystem:
             return self.solver.solve(fixed_cols, fixed_vals)
 
     def _constrained(self):
-        return ConstrainedSolver(self.A, self.C, self.b, np.zeros(self.C.shape[0]), _regularizer(self.A))
+        return ConstrainedSolver(self.A, self.C, self.b, np.zeros(self.C.shape[0]), regularizer(self.A))
 
     def violation(self, x, fixed_cols=(), fixed_vals=()):
         """Largest violation of C x = 0 and of the fixed values by x."""
@@ -299,10 +299,6 @@ class _SeamSystem:
         if len(fixed_cols):
             worst = max(worst, np.abs(x[list(fixed_cols)] - np.asarray(fixed_vals, dtype=float)).max())
         return float(worst)
-
-
-def _regularizer(A):
-    return 1e-10 * max(abs(A.diagonal()).max(initial=0.0), 1.0)
 
 
 def _solve_for(A, C, b, x, free, reg):
@@ -477,14 +473,14 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         A = sp.kron((G.T @ sp.diags(mass2) @ G).tocsr(), U.T @ U, format="csr")
         b = ((G.T @ (mass2[:, None] * interleaved)) @ U).ravel()
         A_full = sp.bmat([[A, None], [None, sp.csr_matrix((k_cut * n, k_cut * n))]], format="csr")
-        return A_full, np.r_[b, np.zeros(k_cut * n)], 1e-10 * max(abs(A.diagonal()).max(), 1.0)
+        return A_full, np.r_[b, np.zeros(k_cut * n)], regularizer(A)
 
     fit_masses = bundle.masses
     A_full, b_full, reg = fitting(fit_masses)
 
     vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
-    basis = seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, np.r_[np.arange(k_cut), np.arange(k_cut)], Q_edge,
-                       cut.to_original)
+    end_edge = np.r_[np.arange(k_cut), np.arange(k_cut)]  # the cut edge of every seam condition
+    basis = seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, end_edge, Q_edge, cut.to_original)
     system = _SeamSystem(A_full, base_C, b_full, basis)
     x = system.solve()
     solves = 1
@@ -514,9 +510,9 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
 
         def lattice_for(integer_vertices):
-            return seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, np.r_[np.arange(k_cut), np.arange(k_cut)],
-                                Q_edge, integer_vertices, cut.to_original, first[first < nVc],
-                                np.c_[boundary_vars // n, boundary_vars % n], boundary)
+            return seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, end_edge, Q_edge, integer_vertices,
+                                cut.to_original, first[first < nVc], np.c_[boundary_vars // n, boundary_vars % n],
+                                boundary)
 
         def relax(variable):
             nonlocal on_grid

@@ -52,7 +52,22 @@ def _examples(ids, limit=5):
     return shown + (f" and {ids.size - limit} more" if ids.size > limit else "")
 
 
-class TriMesh:
+class TriangleSearch:
+    """What closest-point searches cache on triangles ``V`` (n, 3), ``F`` (m, 3): a base
+    of TriMesh and of the quality metrics' polygon surfaces."""
+
+    @cached_property
+    def edge_frames(self):
+        """See :func:`edge_frames`."""
+        return edge_frames(self.V, self.F)
+
+    @cached_property
+    def face_cover(self):
+        """See :class:`FaceCover`."""
+        return FaceCover(self.V, self.F)
+
+
+class TriMesh(TriangleSearch):
     """An oriented 2-manifold triangle mesh, possibly with boundary and several components.
 
     Parameters
@@ -371,16 +386,6 @@ class TriMesh:
         return _readonly((V[F[:, 0]] + V[F[:, 1]] + V[F[:, 2]]) / 3.0)
 
     @cached_property
-    def edge_frames(self):
-        """See :func:`edge_frames`."""
-        return edge_frames(self.V, self.F)
-
-    @cached_property
-    def face_cover(self):
-        """See :class:`FaceCover`."""
-        return FaceCover(self.V, self.F)
-
-    @cached_property
     def barycenter_tree(self):
         """cKDTree of the barycenters (closest-point searches query it many times)."""
         return cKDTree(self.barycenters)
@@ -542,10 +547,9 @@ class FaceCover:
     @cached_property
     def levels(self):
         """[(tree, owner, reach)] the points by their reach (up to twice the median, and
-        beyond): cKDTree of the level's points, (q,) int64 their
-        triangles, float the level's largest reach. Where triangles are small a search
-        then needs no more points than their own reach asks, however large the triangles
-        elsewhere."""
+        beyond): cKDTree of the level's points, (q,) int64 their triangles, float the
+        level's largest reach. Where triangles are small a search then needs no more
+        points than their own reach asks, however large the triangles elsewhere."""
         typical = max(float(np.median(self.reach)) if len(self.reach) else 1.0, 1e-300)
         level = np.clip(np.floor(np.log2(np.maximum(self.reach, 1e-300) / typical)), 0, _LEVELS - 1).astype(np.int64)
         return [(cKDTree(self.points[level == k]), self.owner[level == k], float(self.reach[level == k].max()))
