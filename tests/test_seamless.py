@@ -435,3 +435,36 @@ def test_a_failed_reduced_factorization_falls_back_to_the_constrained_system(mon
     fallen_back = core.seamless_integration(field, **kwargs)
     np.testing.assert_allclose(fallen_back.functions, reduced.functions, atol=1e-7)
     assert seam_residuals(fallen_back, field)[0] < 1e-9
+
+
+def test_schur_entries_from_sparse_forward_solves():
+    # the rounding's Schur complement over fixed combinations of variables, from forward
+    # solves over the rows the combinations reach, against full solves
+    import scipy.sparse.linalg as spla
+    from core.linear_solvers import ConstrainedSolver, _ForwardColumns, _splu
+
+    mesh = load_mesh("bumpy.off")
+    n = len(mesh.V)
+    adjacency = sp.coo_matrix((np.ones(len(mesh.EV)), tuple(mesh.EV.T)), shape=(n, n))
+    adjacency = adjacency + adjacency.T
+    A = (sp.diags(np.asarray(adjacency.sum(axis=1)).ravel()) - adjacency + 1e-3 * sp.identity(n)).tocsc()
+    rng = np.random.default_rng(5)
+    k = 6
+    cols = np.concatenate([rng.choice(n, 2, replace=False) for _ in range(k)])
+    fixing = sp.csr_matrix((rng.normal(size=2 * k), (np.repeat(np.arange(k), 2), cols)), shape=(k, n))
+    forward = _ForwardColumns(_splu(A))
+    Y = forward.solve(fixing.T)
+    assert Y.nnz < 0.5 * n * k  # only the rows the right-hand sides reach
+    S = (Y.T @ Y.multiply(forward.inverse_diagonal[:, None])).toarray()
+    np.testing.assert_allclose(S, fixing @ spla.spsolve(A, fixing.T.toarray()), rtol=1e-9, atol=1e-12)
+
+    b, values = rng.normal(size=n), rng.normal(size=k)
+    system = ConstrainedSolver(A, sp.csr_matrix((0, n)), b, np.zeros(0), 1e-12, fixing=fixing)
+    system.solve()
+    assert system._forward is not None
+    kkt = sp.bmat([[A, fixing.T], [fixing, None]], format="csc")
+    expected = spla.spsolve(kkt, np.r_[b, values])[:n]
+    np.testing.assert_allclose(system.solve(range(k), values), expected, atol=1e-10)
+    np.testing.assert_allclose(system.solve(range(3), values[:3]),
+                               spla.spsolve(sp.bmat([[A, fixing[:3].T], [fixing[:3], None]], format="csc"),
+                                            np.r_[b, values[:3]])[:n], atol=1e-10)
