@@ -108,6 +108,7 @@ class _ForwardColumns:
 
     def __init__(self, lu):
         self._L = lu.L.tocsc()
+        self._L.sort_indices()  # once, rather than in every triangular solve of a block of it
         self._perm = lu.perm_r
         self.inverse_diagonal = 1.0 / lu.U.diagonal()
 

@@ -24,8 +24,6 @@ from .injectivity import branch_vertices, face_gradients, not_injective, untangl
 from .linear_solvers import ConstrainedSolver, regularizer
 from .seam_lattice import seam_basis, seam_lattice
 from .matching import principal_matching
-from .tangent_bundle import FaceTangentBundle
-from .trimesh import TriMesh
 
 _STIFF_RADIUS = 0.5  # grid spacings around a cone whose fan turns wrongly after rounding
 _STIFFNESS = 100.0  # their weight in the fitting energy, against 1 elsewhere
@@ -393,8 +391,6 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     cut = cut_mesh_with_singularities(mesh, matched.sing_local_cycles, keep)
     if not np.all(cut.cut_edges[bundle.inner_edges[seams]]):
         raise FieldError("Internal error: a seam of the combed field lies off the cut.")
-    cut_mesh = TriMesh(cut.V, cut.F)
-    cut_bundle = FaceTangentBundle(cut_mesh)
     nVc, nF = len(cut.V), mesh.n_faces
 
     raw = combed.raw
@@ -409,7 +405,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         if density.shape != (nF,) or np.any(~np.isfinite(density)) or np.any(density <= 0):
             raise FieldError(f"The density needs one positive value per face ({nF}).")
         target = target * density[:, None]
-    G = cut_bundle.gradient_matrix()
+    G = bundle.gradient_matrix(cut.F, nVc)  # the cut faces are the faces, with their corners renumbered
     interleaved = np.empty((2 * nF, N))
     interleaved[0::2], interleaved[1::2] = target.real, target.imag
 
@@ -451,8 +447,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             rows.append(row_ids); cols.append(n_f_vars + np.arange(k_cut) * n + i); vals.append(-np.ones(k_cut))
         r += k_cut * n
     # gauge: one cut vertex per component at zero
-    first = np.full(cut_mesh.n_components, nVc, dtype=np.int64)
-    np.minimum.at(first, cut_mesh.vertex_component[cut_mesh.is_referenced], np.flatnonzero(cut_mesh.is_referenced))
+    first = np.full(mesh.n_components, nVc, dtype=np.int64)  # cutting leaves every component connected
+    np.minimum.at(first, np.repeat(mesh.face_component, 3), cut.F.ravel())
     for w in first:
         for i in range(n):
             rows.append([r]); cols.append([w * n + i]); vals.append([1.0]); r += 1

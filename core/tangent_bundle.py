@@ -310,24 +310,29 @@ class FaceTangentBundle(TangentBundle):
     def has_cochain_complex(self):
         return True
 
-    def gradient_matrix(self):
+    def gradient_matrix(self, corners=None, n_values=None):
         """Gradient of piecewise-linear vertex functions.
 
-        Returns (2 nF, nV) scipy.sparse.csr_matrix: rows ``2 f`` and ``2 f + 1`` hold the x
-        and y components of the (constant) gradient in face f's basis.
+        ``corners`` ((nF, 3) int64, default the faces) numbers the values at the faces'
+        corners instead, e.g. the faces of a cut copy of the mesh with ``n_values`` vertices.
+
+        Returns (2 nF, nV or n_values) scipy.sparse.csr_matrix: rows ``2 f`` and ``2 f + 1``
+        hold the x and y components of the (constant) gradient in face f's basis.
         """
         mesh = self.mesh
         V, F = mesh.V, mesh.F
         nF = len(F)
+        if corners is None:
+            corners, n_values = F, len(V)
         # grad of the hat function of corner k = J (opposite edge) / (2 A), J = rotation by 90 deg
         opposite = V[F[:, [2, 0, 1]]] - V[F[:, [1, 2, 0]]]
         z = self.to_intrinsic(np.repeat(np.arange(nF), 3), opposite.reshape(-1, 3))
         z = 1j * z / np.repeat(2 * self.masses, 3)
         rows = np.repeat(2 * np.arange(nF), 3)
-        cols = F.ravel()
+        cols = np.asarray(corners).ravel()
         return sp.coo_matrix(
             (np.r_[z.real, z.imag], (np.r_[rows, rows + 1], np.r_[cols, cols])),
-            shape=(2 * nF, len(V)),
+            shape=(2 * nF, n_values),
         ).tocsr()
 
     def curl_matrix(self):

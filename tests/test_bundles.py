@@ -76,6 +76,20 @@ def test_curl_of_gradient_vanishes(mesh_name):
     np.testing.assert_allclose(ext, proj, atol=1e-9)
 
 
+def test_gradient_on_a_cut_copy_of_the_mesh():
+    # the gradient over the faces' corners renumbered as a cut mesh's is the cut mesh's own
+    mesh = load_mesh("torus.obj")
+    tb = core.FaceTangentBundle(mesh)
+    field = core.principal_matching(core.power_field(tb, 4).to_raw())
+    cut = core.cut_mesh_with_singularities(mesh, field.sing_local_cycles)
+    assert len(cut.V) > len(mesh.V)
+    values = np.random.default_rng(2).normal(size=len(cut.V))
+    own = core.FaceTangentBundle(core.TriMesh(cut.V, cut.F)).gradient_matrix()
+    np.testing.assert_allclose(tb.gradient_matrix(cut.F, len(cut.V)) @ values, own @ values, atol=1e-12)
+    np.testing.assert_allclose(tb.gradient_matrix(cut.F, len(cut.V)) @ mesh.V[cut.to_original, 0],
+                               tb.gradient_matrix() @ mesh.V[:, 0], atol=1e-12)
+
+
 def test_vertex_bundle_has_no_cochain_complex():
     tb = core.VertexTangentBundle(load_mesh("bumpy.off"))
     with pytest.raises(core.UnsupportedError):
