@@ -11,6 +11,7 @@ where ``Q_m = U^+ P_m U`` and ``(P_m F)_k = F_(k+m)``. Minimised is
 makes the integer isolines of the functions connect across the cut.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -477,13 +478,27 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
     end_edge = np.r_[np.arange(k_cut), np.arange(k_cut)]  # the cut edge of every seam condition
     basis = seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, end_edge, Q_edge, cut.to_original)
-    system = _SeamSystem(A_full, base_C, b_full, basis)
-    x = system.solve()
+    singular_vars = np.zeros(0, dtype=np.int64)
+    boundary_vars = np.unique(np.r_[boundary[:, 0], boundary[:, 1]] * n + np.r_[boundary[:, 2], boundary[:, 2]])
+    on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
+
+    def lattice_for(integer_vertices):
+        return seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, end_edge, Q_edge, integer_vertices,
+                            cut.to_original, first[first < nVc], np.c_[boundary_vars // n, boundary_vars % n],
+                            boundary)
+
+    def solved():
+        system = _SeamSystem(A_full, base_C, b_full, basis)
+        return system, system.solve()
+
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        # the factorization releases the GIL: the rounding's lattice is built meanwhile
+        first_solve = pool.submit(solved)
+        lattice = lattice_for(on_grid) if integral else None
+        system, x = first_solve.result()
     solves = 1
     unroundable, fixed = [], []
-    singular_vars = np.zeros(0, dtype=np.int64)
     held = np.zeros(0, dtype=np.int64)  # rounded values the stiffened solve keeps
-    boundary_vars = np.unique(np.r_[boundary[:, 0], boundary[:, 1]] * n + np.r_[boundary[:, 2], boundary[:, 2]])
     if integral:
         # Singular values first: (I - Q) f = tau makes them half-integral for some integer
         # translations, so rounding them last could contradict the rounded translations.
@@ -503,12 +518,6 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         sides = None
         if round_singularities and len(boundary):
             sides = _inner_side(cut, singular_vars, boundary, x, n, 3.0 / scale)
-        on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
-
-        def lattice_for(integer_vertices):
-            return seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, end_edge, Q_edge, integer_vertices,
-                                cut.to_original, first[first < nVc], np.c_[boundary_vars // n, boundary_vars % n],
-                                boundary)
 
         def relax(variable):
             nonlocal on_grid
@@ -517,7 +526,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             copies = np.flatnonzero(cut.to_original == p)
             return lattice_for(on_grid), (copies[:, None] * n + np.arange(n)).ravel()
 
-        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice_for(on_grid),
+        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice,
                                                           relax, pinned, sides)
         solves += extra
         if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
