@@ -1,5 +1,6 @@
 """Field-aligned quad remeshing: field design, seamless integration, isoline meshing."""
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 import time
 
@@ -412,6 +413,67 @@ def _fit_to_surface(mesh, V, faces, held, boundary_edges):
     return fitted
 
 
+def _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight, symmetry):
+    """The 4-fields to integrate, in order of preference: following the ``exact`` edges
+    ((nE,) bool) and the guides exactly, the ``detected`` sharp ones ((nE,) bool) softly
+    (see :func:`quad_remesh`)."""
+    f_e, d_e = edge_constraints(mesh, exact) if exact.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
+    if guide_faces is not None and len(guide_faces):
+        guide_faces = np.asarray(guide_faces, dtype=np.int64)
+        keep = ~np.isin(f_e, guide_faces)
+        f_e = np.r_[f_e[keep], guide_faces]
+        d_e = np.r_[d_e[keep], np.asarray(guide_directions, dtype=np.float64).reshape(-1, 3)]
+    firm = len(f_e)  # the first firm constraints are followed exactly, the rest (sharp features) softly
+    sharp = detected & ~exact
+    if sharp.any():
+        # detected features zig-zag on coarse meshes: follow their smoothed direction
+        f_s, d_s = edge_constraints(mesh, sharp, smoothing=_FEATURE_SMOOTHING)
+        keep = ~np.isin(f_s, f_e)
+        f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
+    strength = np.r_[np.full(firm, _FIRM), np.full(len(f_e) - firm, _FEATURE_WEIGHT)]
+    designs = None
+    if symmetry is not None:
+        if curvature_weight > 0:
+            raise FieldError("Symmetric remeshing does not take curvature alignment.")
+        mirror = mirror_symmetry(bundle, symmetry[0], symmetry[1], tolerance=1e-3 * mesh.bounding_box_diagonal)
+        field = symmetric_power_field(bundle, 4, mirror, f_e, d_e)
+    elif curvature_weight > 0:
+        pc = principal_curvature(bundle)
+        faces = np.arange(bundle.n_spaces)
+        directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
+        directions[f_e] = bundle.to_intrinsic(f_e, d_e)
+        weights[f_e] = strength
+        field = power_field(bundle, 4, faces, directions, hard=False, weights=weights)
+    elif firm < len(f_e):
+        field = power_field(bundle, 4, f_e, bundle.to_intrinsic(f_e, d_e), hard=False, weights=strength)
+        # Where soft features disagree (creases meeting at a corner) the field may turn by
+        # tens of degrees across one edge, which quads cannot follow: the map collapses
+        # there. The faces around such edges are left free; the field as designed stays
+        # the second choice, should the freed one not round onto the grid.
+        soft = np.arange(len(f_e)) >= firm
+        turning = np.abs(principal_matching(field.to_raw()).effort) / 4 > _MAX_TURN
+        free = soft & np.isin(f_e, bundle.adjacency[turning].ravel())
+        if free.any():
+            keep = ~free
+            designs = [power_field(bundle, 4, f_e[keep], bundle.to_intrinsic(f_e[keep], d_e[keep]), hard=False,
+                                   weights=strength[keep]), field]
+    elif len(f_e):
+        field = power_field(bundle, 4, f_e, d_e)
+    else:
+        field = unit_power_field(power_field(bundle, 4), _UNIT_FLOW * spacing ** 2)
+    return designs or [field]
+
+
+def _density(mesh, bundle, spacing, adaptive, chord_tolerance):
+    """(nF,) float64 density multiplier of the quads (None: uniform), from the adaptive
+    density and the chord tolerance (see :func:`quad_remesh`)."""
+    density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
+    denser = chord_density(bundle, spacing, chord_tolerance * mesh.bounding_box_diagonal) if chord_tolerance else None
+    if denser is not None:
+        density = _keeping_the_count(mesh, denser * (1.0 if density is None else density))
+    return density
+
+
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
                 chord_tolerance=0.008, fit_surface=True, injective=True, progress=None):
@@ -484,61 +546,17 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         exact |= mesh.is_boundary_edge
     if feature_edges is not None:
         exact |= np.asarray(feature_edges, dtype=bool)
-    f_e, d_e = edge_constraints(mesh, exact) if exact.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
-    if guide_faces is not None and len(guide_faces):
-        guide_faces = np.asarray(guide_faces, dtype=np.int64)
-        keep = ~np.isin(f_e, guide_faces)
-        f_e = np.r_[f_e[keep], guide_faces]
-        d_e = np.r_[d_e[keep], np.asarray(guide_directions, dtype=np.float64).reshape(-1, 3)]
-    firm = len(f_e)  # the first firm constraints are followed exactly, the rest (sharp features) softly
     detected = sharp_edges(mesh, sharp_angle) if sharp_angle is not None else np.zeros(mesh.n_edges, dtype=bool)
-    if sharp_angle is not None:
-        sharp = detected & ~exact
-        if sharp.any():
-            # detected features zig-zag on coarse meshes: follow their smoothed direction
-            f_s, d_s = edge_constraints(mesh, sharp, smoothing=_FEATURE_SMOOTHING)
-            keep = ~np.isin(f_s, f_e)
-            f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
-    strength = np.r_[np.full(firm, _FIRM), np.full(len(f_e) - firm, _FEATURE_WEIGHT)]
-    designs = None
-    if symmetry is not None:
-        if curvature_weight > 0:
-            raise FieldError("Symmetric remeshing does not take curvature alignment.")
-        mirror = mirror_symmetry(bundle, symmetry[0], symmetry[1], tolerance=1e-3 * mesh.bounding_box_diagonal)
-        field = symmetric_power_field(bundle, 4, mirror, f_e, d_e)
-    elif curvature_weight > 0:
-        pc = principal_curvature(bundle)
-        faces = np.arange(bundle.n_spaces)
-        directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
-        directions[f_e] = bundle.to_intrinsic(f_e, d_e)
-        weights[f_e] = strength
-        field = power_field(bundle, 4, faces, directions, hard=False, weights=weights)
-    elif firm < len(f_e):
-        field = power_field(bundle, 4, f_e, bundle.to_intrinsic(f_e, d_e), hard=False, weights=strength)
-        # Where soft features disagree (creases meeting at a corner) the field may turn by
-        # tens of degrees across one edge, which quads cannot follow: the map collapses
-        # there. The faces around such edges are left free; the field as designed stays
-        # the second choice, should the freed one not round onto the grid.
-        soft = np.arange(len(f_e)) >= firm
-        turning = np.abs(principal_matching(field.to_raw()).effort) / 4 > _MAX_TURN
-        free = soft & np.isin(f_e, bundle.adjacency[turning].ravel())
-        if free.any():
-            keep = ~free
-            designs = [power_field(bundle, 4, f_e[keep], bundle.to_intrinsic(f_e[keep], d_e[keep]), hard=False,
-                                   weights=strength[keep]), field]
-    elif len(f_e):
-        field = power_field(bundle, 4, f_e, d_e)
-    else:
-        field = unit_power_field(power_field(bundle, 4), _UNIT_FLOW * spacing ** 2)
-    designs = designs or [field]
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        # the field's factorization releases the GIL: the quad density is found meanwhile
+        density = pool.submit(_density, mesh, bundle, spacing, adaptive, chord_tolerance)
+        designs = _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight,
+                           symmetry)
+        density = density.result()
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()
     report(0.2, "integrating")
-    density = curvature_density(mesh, bundle, adaptive) if adaptive > 0 else None
-    denser = chord_density(bundle, spacing, chord_tolerance * mesh.bounding_box_diagonal) if chord_tolerance else None
-    if denser is not None:
-        density = _keeping_the_count(mesh, denser * (1.0 if density is None else density))
     integration, pure = None, False
     for design in designs:
         # +2/4 cones make doublets, +3/4 ones a quad folded onto itself; opposite cones
