@@ -133,6 +133,20 @@ def _bilinear_surface(V, faces, steps=4):
     return _Triangles(np.concatenate(parts_V), np.concatenate(parts_F))
 
 
+def polygon_fans(V, faces):
+    """(TriangleSearch, (t,) int64): the polygons (V (n, 3) float64, faces a list of
+    polygons) as fans of triangles from their first corner, for closest-point search,
+    and the polygon of every triangle."""
+    triangles, owners = [], []
+    for which, corners in polygons_by_degree(faces):
+        for k in range(1, corners.shape[1] - 1):
+            triangles.append(corners[:, [0, k, k + 1]])
+            owners.append(which)
+    if not triangles:
+        return _Triangles(V, np.zeros((0, 3), dtype=np.int64)), np.zeros(0, dtype=np.int64)
+    return _Triangles(V, np.concatenate(triangles)), np.concatenate(owners)
+
+
 def flipped_polygons(V, faces, reference):
     """(k,) bool polygons whose normal points against the reference (a TriMesh) where
     their corners lie: against the sum of its normals at the points nearest the corners
@@ -186,6 +200,13 @@ def closest_points(mesh, points, candidates=16, exact=False):
     across a thin part of a coarse mesh); certainly the nearest with ``exact`` (slower;
     see :func:`_closest`)."""
     return _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)[1]
+
+
+def closest_faces_and_points(mesh, points, candidates=16, exact=False):
+    """((k,) int64 faces, (k, 3) float64 points): the face and point of a TriMesh (or any
+    TriangleSearch) nearest to every point (k, 3), as :func:`closest_points` finds them."""
+    face, foot, _ = _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)
+    return face, foot
 
 
 def _closest_faces(mesh, points, candidates=16, exact=False):

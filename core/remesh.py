@@ -14,7 +14,7 @@ from .errors import DirectionalError, FieldError
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .power_field import power_field, unit_power_field
-from .quality import closest_points, flipped_polygons, polygons_by_degree
+from .quality import closest_faces_and_points, closest_points, flipped_polygons, polygon_fans, polygons_by_degree
 from .seamless import seamless_integration
 from .symmetry import mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle
@@ -374,13 +374,39 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     return None, False
 
 
+def _polygon_sags(mesh, V, faces, centroid_sag):
+    """(p, 3) float64 the sag of every polygon (V (n, 3), faces) under the input surface:
+    the signed offsets along its normal from the surface of its corners (0: they lie on
+    it), of its centroid (``centroid_sag`` (p, 3), centroid minus nearest input point)
+    and of the input vertices nearest to it (polygon minus vertex; those whose normal is
+    within 60 degrees of its own) span [lo, hi]; the sag is (lo + hi) along its normal.
+    Where the input is as coarse as the output its vertices, not the centroids, are
+    where it strays farthest from the polygons."""
+    fans, owner = polygon_fans(V, faces)
+    P = V[fans.F]
+    normals = np.zeros((len(faces), 3))
+    np.add.at(normals, owner, np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]))
+    normals /= np.maximum(np.linalg.norm(normals, axis=1), 1e-300)[:, None]
+    used = mesh.is_referenced
+    triangle, foot = closest_faces_and_points(fans, mesh.V[used])
+    polygon = owner[triangle]
+    facing = np.einsum("ij,ij->i", mesh.vertex_normals[used], normals[polygon]) > 0.5
+    polygon = polygon[facing]
+    offset = np.einsum("ij,ij->i", foot[facing] - mesh.V[used][facing], normals[polygon])
+    middle = np.einsum("ij,ij->i", centroid_sag, normals)
+    hi, lo = np.maximum(middle, 0.0), np.minimum(middle, 0.0)
+    np.maximum.at(hi, polygon, offset)
+    np.minimum.at(lo, polygon, offset)
+    return (hi + lo)[:, None] * normals
+
+
 def _fit_to_surface(mesh, V, faces, held, boundary_edges):
     """(n, 3) float64 vertices moved off the input surface so that the polygons follow it
     as closely in their middles as at their corners: every vertex moves against half the
-    mean offset from the surface of the centroids of the polygons around it. A polygon's
-    middle sags below a convex surface by its bend when its corners lie on it; fitted, the
-    corners lie above by half as much and the middle below by the other half, the least
-    largest distance where the surface bends alike around. The vertices of the output's
+    mean sag of the polygons around it (:func:`_polygon_sags`). A polygon's middle sags
+    below a convex surface by its bend when its corners lie on it; fitted, the corners
+    lie above by half as much and the middle below by the other half, the least largest
+    distance where the surface bends alike around. The vertices of the output's
     boundary edges ((b, 2) int64) do the same with the input's boundary: they move against
     half the mean offset of their edges' midpoints from it, so that the edges straddle a
     curved boundary instead of cutting inside it. ``held`` (n,) bool vertices stay; moves
@@ -392,7 +418,7 @@ def _fit_to_surface(mesh, V, faces, held, boundary_edges):
     centroids = np.zeros((len(faces), 3))
     np.add.at(centroids, owner, V[ids])
     centroids /= np.bincount(owner, minlength=len(faces))[:, None]
-    sag = centroids - closest_points(mesh, centroids)
+    sag = _polygon_sags(mesh, V, faces, centroids - closest_points(mesh, centroids))
     offset = np.zeros_like(V)
     np.add.at(offset, ids, sag[owner])
     fitted = V - 0.5 * offset / np.maximum(np.bincount(ids, minlength=len(V)), 1)[:, None]

@@ -454,6 +454,35 @@ def test_the_boundary_is_fitted_like_the_surface():
 
 
 
+def test_a_polygon_sags_by_the_input_vertex_beneath_it():
+    # a pyramid under a square: its apex, off the square's centre, is the farthest point,
+    # farther than the surface's nearest point to the square's centre
+    from core.remesh import _polygon_sags
+
+    h = 0.4
+    pyramid = core.TriMesh(np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0], [0.5, 0.3, h]], float),
+                           np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]]))
+    square = pyramid.V[:4].copy()
+    centre = square.mean(axis=0, keepdims=True)
+    centre_sag = centre - core.quality.closest_points(pyramid, centre)
+    assert -h < centre_sag[0, 2] < -0.5 * h
+    np.testing.assert_allclose(_polygon_sags(pyramid, square, [np.arange(4)], centre_sag), [[0, 0, -h]], atol=1e-12)
+
+
+def test_fitting_to_the_input_vertices_brings_the_quads_nearer_a_coarse_input(monkeypatch):
+    # the rocker arm has 625 vertices, the quads 3000: the input strays farthest from the
+    # quads at its vertices, which the quads' centroids do not see
+    from core import remesh
+
+    mesh = load_mesh("rocker-arm1250.off")
+    fitted = core.quad_remesh(mesh, 3000)
+    monkeypatch.setattr(remesh, "_polygon_sags", lambda mesh, V, faces, centroid_sag: centroid_sag)
+    centroids_only = core.quad_remesh(mesh, 3000)
+    distance = [core.mesh_quality(r.V, r.faces, mesh, samples=40_000).hausdorff_symmetric
+                for r in (fitted, centroids_only)]
+    assert distance[0] < 0.97 * distance[1]  # measured 0.657% against 0.698%
+
+
 def test_knife_edges_keep_output_vertices_on_them(monkeypatch):
     # quads across a crease over which the surface turns by more than 110 degrees cut it
     # off: the decimated knight's largest distance at 3,000 quads (1.09%) lay on one
