@@ -1,6 +1,8 @@
 """Quality metrics of polygon (quad) meshes, against the surface they approximate."""
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+import os
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -216,6 +218,8 @@ def _closest_faces(mesh, points, candidates=16, exact=False):
 
 
 _CHUNK = 8192  # points per batch of the closest-point search (its arrays hold some 600 floats a point)
+_PARALLEL_FROM = 1024  # points from which two threads share a search
+_THREADS = min(2, os.cpu_count() or 1)
 _PAIRS = _CHUNK * 16  # point-face pairs per batch when the search widens
 
 
@@ -228,11 +232,24 @@ def _closest(mesh, points, candidates, exact=False):
     With ``exact``, a face none of whose points in a level is among them can only be
     nearer if the farthest of those lies within the distance found plus the level's
     reach; where that may be, the search widens (four times as many points) until it
-    cannot, so the nearest point is certain."""
-    if len(points) > _CHUNK:
-        parts = [_closest(mesh, points[i:i + _CHUNK], candidates, exact) for i in range(0, len(points), _CHUNK)]
-        return (np.concatenate([f for f, _, _ in parts]), np.concatenate([q for _, q, _ in parts]),
-                tuple(np.concatenate([c[i] for _, _, c in parts]) for i in range(2)))
+    cannot, so the nearest point is certain.
+
+    Many points are searched in parts by two threads (the tree queries and numpy's array
+    operations release the GIL): 1.9x as fast for 2,600 points on a 63k-face mesh."""
+    n_parts = max(-(-len(points) // _CHUNK), 2 if len(points) >= _PARALLEL_FROM else 1)
+    if n_parts == 1 or _THREADS == 1:
+        return _closest_part(mesh, points, candidates, exact)
+    mesh.face_cover.levels, mesh.edge_frames  # computed once, before the threads share them
+    bounds = np.linspace(0, len(points), n_parts + 1).astype(np.int64)
+    with ThreadPoolExecutor(max_workers=_THREADS) as pool:
+        parts = list(pool.map(lambda ends: _closest_part(mesh, points[ends[0]:ends[1]], candidates, exact),
+                              zip(bounds[:-1], bounds[1:])))
+    return (np.concatenate([f for f, _, _ in parts]), np.concatenate([q for _, q, _ in parts]),
+            tuple(np.concatenate([c[i] for _, _, c in parts]) for i in range(2)))
+
+
+def _closest_part(mesh, points, candidates, exact):
+    """:func:`_closest` of up to ``_CHUNK`` points, in the calling thread."""
     if len(points) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), (np.zeros(0), np.zeros(0))
     levels = mesh.face_cover.levels

@@ -574,11 +574,14 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         exact |= np.asarray(feature_edges, dtype=bool)
     detected = sharp_edges(mesh, sharp_angle) if sharp_angle is not None else np.zeros(mesh.n_edges, dtype=bool)
     with ThreadPoolExecutor(max_workers=1) as pool:
-        # the field's factorization releases the GIL: the quad density is found meanwhile
+        # the field's factorization releases the GIL: the quad density is found, and the
+        # input's closest-point search built, meanwhile
         density = pool.submit(_density, mesh, bundle, spacing, adaptive, chord_tolerance)
+        search = pool.submit(lambda: (mesh.face_cover.levels, mesh.edge_frames))
         designs = _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight,
                            symmetry)
         density = density.result()
+        search.result()
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -438,6 +438,18 @@ def test_exact_closest_points_certify_the_nearest_face():
     np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
 
 
+@pytest.mark.parametrize("exact", [False, True])
+def test_closest_points_searched_in_parts_by_threads_are_the_same(exact):
+    mesh = load_mesh("bumpy.off")
+    rng = np.random.default_rng(7)
+    points = mesh.V[rng.choice(mesh.n_vertices, 20_000)] + rng.normal(size=(20_000, 3)) * 0.01
+    assert len(points) > 2 * core.quality._CHUNK  # three parts
+    faces, feet, _ = core.quality._closest(mesh, points, 16, exact)
+    alone = [core.quality._closest_part(mesh, part, 16, exact) for part in np.array_split(points, 40)]
+    np.testing.assert_array_equal(feet, np.concatenate([q for _, q, _ in alone]))
+    np.testing.assert_array_equal(faces, np.concatenate([f for f, _, _ in alone]))
+
+
 def test_the_boundary_is_fitted_like_the_surface():
     # a coarse open cylinder's rims: unfitted, the rim edges cut inside the input's rim
     # by their sag; fitted, their corners lie outside and the edges straddle it
