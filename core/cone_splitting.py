@@ -19,7 +19,7 @@ from .index_prescription import IndexPrescriptionSolver
 from .matching import matching_for_rotations, with_matching
 
 
-def split_cones(field, max_index=1, cancel_within=None):
+def split_cones(field, max_index=1, cancel_within=None, prescription=None):
     """The field with every singularity of index above ``max_index / N`` split.
 
     Parameters
@@ -31,6 +31,9 @@ def split_cones(field, max_index=1, cancel_within=None):
     cancel_within : float, optional
         Also cancel pairs of opposite cones closer than this (straight-line distance),
         nearest pairs first: below the grid spacing no quad mesh can hold them apart.
+    prescription : IndexPrescriptionSolver, optional
+        One on the field's bundle for its N, e.g. with its rotations' system factorized
+        beforehand (:meth:`IndexPrescriptionSolver.prepare_rotations`).
 
     Returns
     -------
@@ -77,7 +80,11 @@ def split_cones(field, max_index=1, cancel_within=None):
         return field
     change = np.zeros(bundle.n_cycles)
     change[:n_local] = 2 * np.pi * (new - old) / N
-    rotation = IndexPrescriptionSolver(bundle, N).smallest_rotations(change)
+    if prescription is None:
+        prescription = IndexPrescriptionSolver(bundle, N)
+    elif prescription.bundle is not bundle or prescription.N != N:
+        raise FieldError("The index prescription solver is for another bundle or N.")
+    rotation = prescription.smallest_rotations(change)
 
     far, _ = cKDTree(mesh.V[bundle.local_cycle_elements[moved]]).query(bundle.sources)
     component = bundle.space_component

@@ -104,13 +104,22 @@ class IndexPrescriptionSolver:
         y = lu.solve(target[rows])
         return self._w_inv * (Hr.T @ y)
 
+    def _rotation_rows(self):
+        keep = np.ones(self.bundle.n_cycles, dtype=bool)
+        keep[self._dependent] = False
+        return np.flatnonzero(keep)
+
+    def prepare_rotations(self):
+        """Factorize the system of :meth:`smallest_rotations` now (e.g. in a worker
+        thread, while something else is computed); returns self."""
+        self._factor(self._rotation_rows())
+        return self
+
     def smallest_rotations(self, cycle_change):
         """(nA,) float64 rotation angles of least ``sum w delta^2`` whose sums around the
         cycles are ``cycle_change`` (n_cycles,) radians. The change of every component's
         local cycles and boundary loops must add up to 0 (the left-out row follows)."""
-        keep = np.ones(self.bundle.n_cycles, dtype=bool)
-        keep[self._dependent] = False
-        return self._solve_rows(np.flatnonzero(keep), np.asarray(cycle_change, dtype=np.float64))
+        return self._solve_rows(self._rotation_rows(), np.asarray(cycle_change, dtype=np.float64))
 
     def solve(self, cycle_indices, free=None):
         """Rotation angles and field holding the given cycle indices.

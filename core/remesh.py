@@ -11,6 +11,7 @@ from .alignment import edge_constraints, sharp_edges
 from .cone_splitting import split_cones
 from .curvature import principal_curvature
 from .errors import DirectionalError, FieldError
+from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .power_field import power_field, unit_power_field
@@ -574,13 +575,14 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         exact |= np.asarray(feature_edges, dtype=bool)
     detected = sharp_edges(mesh, sharp_angle) if sharp_angle is not None else np.zeros(mesh.n_edges, dtype=bool)
     with ThreadPoolExecutor(max_workers=1) as pool:
-        # the field's factorization releases the GIL: the quad density is found, and the
-        # input's closest-point search built, meanwhile
+        # the field's factorization releases the GIL: the quad density is found, the cone
+        # splitting's system factorized and the input's closest-point search built meanwhile
         density = pool.submit(_density, mesh, bundle, spacing, adaptive, chord_tolerance)
+        prescription = pool.submit(lambda: IndexPrescriptionSolver(bundle, 4).prepare_rotations())
         search = pool.submit(lambda: (mesh.face_cover.levels, mesh.edge_frames))
         designs = _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight,
                            symmetry)
-        density = density.result()
+        density, prescription = density.result(), prescription.result()
         search.result()
     times["field"] = time.perf_counter() - t
 
@@ -590,7 +592,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     for design in designs:
         # +2/4 cones make doublets, +3/4 ones a quad folded onto itself; opposite cones
         # much closer than a quad fold the quads between them
-        candidate = split_cones(principal_matching(design.to_raw()), cancel_within=_CANCEL * spacing)
+        candidate = split_cones(principal_matching(design.to_raw()), cancel_within=_CANCEL * spacing,
+                                prescription=prescription)
         result, rounded = _integrate(candidate, spacing, align_boundary, density, injective,
                                      lambda fraction, text: report(0.5 + 0.2 * fraction, text))
         if result is not None and (integration is None or rounded):

@@ -41,6 +41,15 @@ def test_cones_above_a_quarter_are_split_into_their_neighbours():
     assert np.median(turn[away]) < 0.03 and np.median(turn[away]) < 0.25 * np.median(turn[~away])
 
 
+def test_a_prepared_index_prescription_splits_the_same():
+    field = _smooth_field("decimated-knight.off")
+    prepared = core.IndexPrescriptionSolver(field.bundle, 4).prepare_rotations()
+    np.testing.assert_array_equal(core.split_cones(field, prescription=prepared).raw, core.split_cones(field).raw)
+    other = core.IndexPrescriptionSolver(FaceTangentBundle(load_mesh("decimated-knight.off")), 4)
+    with pytest.raises(core.FieldError, match="another bundle"):
+        core.split_cones(field, prescription=other)
+
+
 def test_a_field_without_high_cones_is_returned_as_it_is():
     field = _smooth_field("bumpy.off")
     assert field.sing_indices.max() <= 1
