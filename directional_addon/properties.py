@@ -82,8 +82,9 @@ REMESH_PROPERTIES = dict(
                             default=0.8, min=0.0, max=10.0, subtype='PERCENTAGE'),
     fit_surface=BoolProperty(name="Fit Surface",
                              description="Place vertices slightly off the surface, on its outer side where it is "
-                                         "convex (and off a curved boundary, outside it), so that the quads' middles "
-                                         "stray no further than their corners (off: every vertex on the surface)",
+                                         "convex (and off a curved boundary, outside it), so that the quads' middles, "
+                                         "and the surface's own vertices beneath them, stray no further than their "
+                                         "corners (off: every vertex on the surface)",
                              default=True),
 )
 
