@@ -69,23 +69,34 @@ def line_families(reduction):
 
 
 def _exact_values(integration, mesh, singular_vertices, resolution):
-    """Exact function values of every cut vertex: ((nVc, n) integer numerators, common denominator)."""
+    """Exact function values of every cut vertex: ((nVc, n) integer numerators, common denominator).
+
+    The copies of a vertex along the cut are tied by the seam transitions
+    f(w_g) = A f(w_f) + A tau (A = Q^-1, integer): every copy is written as R f(root) + t
+    through the copy of least index, by rounds over the links (the links in numpy), and
+    the root's value is its float snapped to 1 / 2^resolution, except around a cone,
+    whose loop of transitions does not close (R f + t = R' f + t' for two paths): there
+    it is the loop's exact rational fixed point. Every other vertex is snapped alone."""
     cut = integration.cut
     n = integration.functions.shape[1]
     U = integration.reduction
     U_pinv = np.linalg.pinv(U)
     N = U.shape[0]
+    nVc = len(cut.V)
     tau = np.rint(integration.translations).astype(np.int64)
     if np.abs(integration.translations - tau).max(initial=0) > 1e-6:
         raise FieldError("Meshing needs a fully seamless integration (integer translations).")
-    # links between cut vertices across every cut edge: f(w_g) = A f(w_f) + A tau, A = Q^-1
-    links = {}
-    transition = {}  # shift -> (Q, A = Q^-1), integer matrices
-    for m in np.unique(integration.cut_matching).tolist():
+    matching = np.asarray(integration.cut_matching, dtype=np.int64)
+    shifts, which = np.unique(matching, return_inverse=True)
+    Qs, As = [], []
+    for m in shifts.tolist():
         P = np.zeros((N, N))
         P[np.arange(N), (np.arange(N) + m) % N] = 1.0
         Q = np.rint(U_pinv @ P @ U).astype(np.int64)
-        transition[m] = (Q, np.rint(np.linalg.inv(Q)).astype(np.int64))
+        Qs.append(Q)
+        As.append(np.rint(np.linalg.inv(Q)).astype(np.int64))
+    Q = np.asarray(Qs, dtype=np.int64).reshape(-1, n, n)[which]
+    A = np.asarray(As, dtype=np.int64).reshape(-1, n, n)[which]
     edges = np.asarray(integration.cut_edges, dtype=np.int64)
     f_face, g_face = mesh.EF[edges, 0], mesh.EF[edges, 1]
     ends = []
@@ -93,52 +104,75 @@ def _exact_values(integration, mesh, singular_vertices, resolution):
         p = mesh.EV[edges, end]
         ends.append((cut.F[f_face, np.argmax(mesh.F[f_face] == p[:, None], axis=1)],
                      cut.F[g_face, np.argmax(mesh.F[g_face] == p[:, None], axis=1)]))
-    for i, m in enumerate(integration.cut_matching.tolist()):
-        Q, A = transition[m]
-        t = A @ tau[i]
-        for wf, wg in ((int(ends[0][0][i]), int(ends[0][1][i])), (int(ends[1][0][i]), int(ends[1][1][i]))):
-            if wf == wg:
-                continue
-            links.setdefault(wf, []).append((wg, A, t))
-            links.setdefault(wg, []).append((wf, Q, -(Q @ t)))  # Q is the inverse of A
+    wf = np.concatenate([ends[0][0], ends[1][0]])
+    wg = np.concatenate([ends[0][1], ends[1][1]])
+    At = np.einsum("eij,ej->ei", A, tau)
+    # directed links x -> y with f(y) = M f(x) + s, both ways across every cut edge end
+    M = np.concatenate([A, A, Q, Q])
+    shift = np.concatenate([At, At, -np.einsum("eij,ej->ei", Q, At), -np.einsum("eij,ej->ei", Q, At)])
+    src, dst = np.concatenate([wf, wg]), np.concatenate([wg, wf])
+    apart = src != dst
+    M, shift, src, dst = M[apart], shift[apart], src[apart], dst[apart]
+
+    _, group = connected_components(sp.coo_matrix((np.ones(len(src)), (src, dst)), shape=(nVc, nVc)),
+                                    directed=False)
+    linked = np.zeros(nVc, dtype=bool)
+    linked[src] = True
+    root = np.full(group.max(initial=-1) + 1, nVc, dtype=np.int64)
+    np.minimum.at(root, group[linked], np.flatnonzero(linked))
+    R = np.zeros((nVc, n, n), dtype=np.int64)
+    t = np.zeros((nVc, n), dtype=np.int64)
+    known = ~linked
+    roots = root[group[linked]]
+    known[roots] = True
+    R[roots] = np.eye(n, dtype=np.int64)
+    while True:
+        step = np.flatnonzero(known[src] & ~known[dst])
+        if not len(step):
+            break
+        _, first = np.unique(dst[step], return_index=True)
+        step = step[first]
+        x, y = src[step], dst[step]
+        R[y] = np.einsum("eij,ejk->eik", M[step], R[x])
+        t[y] = np.einsum("eij,ej->ei", M[step], t[x]) + shift[step]
+        known[y] = True
+    # links that do not close: the loops around cones
+    R_path = np.einsum("eij,ejk->eik", M, R[src])
+    t_path = np.einsum("eij,ej->ei", M, t[src]) + shift
+    open_ = np.flatnonzero(np.any(R_path != R[dst], axis=(1, 2)) | np.any(t_path != t[dst], axis=1))
+
     scale = 1 << resolution
-    values = [None] * len(cut.V)
+    snapped = np.rint(integration.functions * scale).astype(np.int64)  # numerators over scale
+    values = snapped.copy()
+    rooted = np.flatnonzero(linked)
+    values[rooted] = np.einsum("vij,vj->vi", R[rooted], snapped[root[group[rooted]]]) + scale * t[rooted]
+    exact = [None] * nVc
     singular = set(int(v) for v in singular_vertices)
-    for w in range(len(cut.V)):
-        if values[w] is not None or w not in links:
-            continue
-        # transforms of every cut vertex of this original vertex from the root w
-        transform = {w: (np.eye(n, dtype=np.int64), np.zeros(n, dtype=np.int64))}
-        stack, closing = [w], []
-        while stack:
-            x = stack.pop()
-            R, t = transform[x]
-            for y, A, s in links[x]:
-                candidate = (A @ R, A @ t + s)
-                if y not in transform:
-                    transform[y] = candidate
-                    stack.append(y)
-                else:
-                    closing.append((y, candidate))
-        root = _root_value(integration.functions[w], transform, closing, n, scale,
-                           int(cut.to_original[w]) in singular)
-        for y, (R, t) in transform.items():
-            values[y] = [sum(int(R[i, j]) * root[j] for j in range(n)) + int(t[i]) for i in range(n)]
-    return _common_denominator(values, integration.functions, scale)
+    for g in np.unique(group[dst[open_]]).tolist():
+        w = int(root[g])
+        members = np.flatnonzero(group == g)
+        transform = {int(y): (R[y], t[y]) for y in members}
+        closing = [(int(dst[e]), (R_path[e], t_path[e])) for e in open_[group[dst[open_]] == g]]
+        value = _root_value(integration.functions[w], transform, closing, n, scale,
+                            int(cut.to_original[w]) in singular)
+        for y in members.tolist():
+            exact[y] = [sum(int(R[y, i, j]) * value[j] for j in range(n)) + int(t[y, i]) for i in range(n)]
+    return _common_denominator(exact, values, scale)
 
 
-def _common_denominator(linked, floats, scale):
+def _common_denominator(linked, snapped, scale):
     """Exact values as integer numerators over one denominator D.
 
-    linked : list of n Fractions (or None) per cut vertex; the others are the floats
-    snapped to ``1 / scale``. Returns ((nVc, n) int64 or object array of numerators, D).
+    linked : list of n Fractions (or None) per cut vertex; the others are ``snapped``
+    ((nVc, n) int64 numerators over ``scale``). Returns ((nVc, n) int64 or object array
+    of numerators, D).
     """
     D = scale
     for v in linked:
         if v is not None:
             for x in v:
                 D = D * x.denominator // gcd(D, x.denominator)
-    numerators = np.rint(floats * scale).astype(np.int64).astype(object) * (D // scale)
+    numerators = snapped.astype(object) * (D // scale)
     for w, v in enumerate(linked):
         if v is not None:
             numerators[w] = [x.numerator * (D // x.denominator) for x in v]

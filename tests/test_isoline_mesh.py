@@ -35,6 +35,35 @@ def test_bumpy_meshes_to_pure_quads_of_the_same_topology():
     assert np.sum(valence != 4) == len(field.sing_indices)
 
 
+@pytest.mark.parametrize("N, round_singularities", [(4, False), (4, True), (6, False)])
+def test_exact_values_satisfy_every_seam_transition_exactly(N, round_singularities):
+    # f(w_g) = A f(w_f) + A tau in integers at both ends of every cut edge, including
+    # around cones, whose loops of transitions fix their values; with the triangular
+    # symmetry of N = 6, A is no signed permutation, so snapping each copy alone would not
+    from core.isoline_mesh import _exact_values
+
+    mesh = load_mesh("bumpy.off")
+    field = core.principal_matching(core.power_field(core.FaceTangentBundle(mesh), N).to_raw())
+    reduction = core.triangular_symmetry(6) if N == 6 else None
+    res = core.seamless_integration(field, scale=12 / mesh.bounding_box_diagonal, reduction=reduction,
+                                    round_singularities=round_singularities)
+    numerators, D = _exact_values(res, mesh, field.sing_local_cycles, resolution=24)
+    np.testing.assert_allclose(numerators / D, res.functions, atol=1e-6)
+    U_pinv = np.linalg.pinv(res.reduction)
+    checked = 0
+    for edge, m, tau in zip(res.cut_edges, res.cut_matching, np.rint(res.translations).astype(np.int64)):
+        P = np.roll(np.eye(N), m, axis=1)
+        A = np.rint(np.linalg.inv(U_pinv @ P @ res.reduction)).astype(np.int64)
+        f, g = mesh.EF[edge]
+        for p in mesh.EV[edge]:
+            wf = res.cut.F[f, list(mesh.F[f]).index(p)]
+            wg = res.cut.F[g, list(mesh.F[g]).index(p)]
+            expected = A.astype(object) @ numerators[wf].astype(object) + D * (A @ tau)
+            assert list(numerators[wg]) == list(expected)
+            checked += wf != wg
+    assert checked > 100
+
+
 def test_singularity_free_torus_gives_a_regular_grid():
     pm = quad_torus(48, 24, 1.0, 0.35)
     mesh = core.TriMesh(pm.V, pm.F)
