@@ -109,6 +109,7 @@ class _ForwardColumns:
     def __init__(self, lu):
         self._L = lu.L.tocsc()
         self._L.sort_indices()  # once, rather than in every triangular solve of a block of it
+        self._column_sizes = np.diff(self._L.indptr)
         self._perm = lu.perm_r
         self.inverse_diagonal = 1.0 / lu.U.diagonal()
 
@@ -119,7 +120,7 @@ class _ForwardColumns:
         frontier = np.unique(starts)
         while frontier.size:
             reached[frontier] = True
-            begin, count = L.indptr[frontier], np.diff(L.indptr)[frontier]
+            begin, count = L.indptr[frontier], self._column_sizes[frontier]
             at = np.repeat(begin - np.r_[0, np.cumsum(count)[:-1]], count) + np.arange(count.sum())
             frontier = np.unique(L.indices[at])
             frontier = frontier[~reached[frontier]]

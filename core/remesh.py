@@ -544,11 +544,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     fit_surface : bool
         Place the vertices slightly off the input surface, on its convex side, so that
         the quads' middles, and the input's vertices beneath them, stray from it no more
-        than their corners (about half the
-        distance of quads with their corners on it where it is curved), and the boundary
-        vertices likewise off a curved boundary, on its outer side; spike tips stay where
-        they are (see :func:`_fit_to_surface`). False: every vertex on the surface, the
-        boundary's on the input's boundary.
+        than their corners (about half the distance of quads with their corners on it
+        where it is curved), and the boundary vertices likewise off a curved boundary, on
+        its outer side; spike tips stay where they are (see :func:`_fit_to_surface`).
+        False: every vertex on the surface, the boundary's on the input's boundary.
     injective : bool
         Remove fold-overs from the parameterization before meshing (see
         :func:`seamless_integration`); folds make overlapping, non-manifold quads.
