@@ -66,14 +66,9 @@ def blender_mesh(name):
     me = ob.data
     V = np.array([v.co[:] for v in me.vertices])
     F = np.array([p.vertices[:] for p in me.polygons])
-    # Blender hands the triangles of a symmetric mesh (the UV sphere's poles) back in an
-    # order that differs from run to run: every method gets them in one order instead
-    first = np.argmin(F, axis=1)
-    F = np.take_along_axis(F, (first[:, None] + np.arange(3)) % 3, axis=1)
-    F = F[np.lexsort(F.T[::-1])]
-    ordered = bpy.data.meshes.new(me.name + "-ordered")
-    ordered.from_pydata(V.tolist(), [], F.tolist())
-    ob.data = ordered
+    # The triangles come in the order their source gives (the file's, or Blender's). Blender
+    # hands the UV sphere's back in an order that differs from run to run, and every
+    # remesher's result with it (ours 2894-3010 faces, all pure quads): its row varies.
     return ob, V, F
 
 
