@@ -362,16 +362,32 @@ def chord_density(bundle, spacing, tolerance, smoothing=10):
 def _integrate(field, spacing, align_boundary, density, injective, progress):
     """(SeamlessIntegration or None, pure): the field integrated with its cones on grid
     points (pure when they all are, and the boundary on isolines where asked), else with
-    real singular values, else with the boundary off the isolines."""
+    real singular values, else with the boundary off the isolines.
+
+    Where batch rounding leaves cones or boundary vertices off the grid, or folds, the
+    cones are rounded again one at a time (greedy, slower) and the better result kept:
+    rounding is discrete, and another order often succeeds where one fails (Suzanne-63k
+    with its triangles in a random order: folds and quad-dominant, pure with greedy)."""
+    def faults(integration):
+        return (integration.unrounded_singularities + integration.unrounded_boundary, integration.flipped)
+
     for round_singularities, on_isolines in ((True, align_boundary), (False, align_boundary), (False, False)):
-        try:
-            integration = seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
-                                               density=density, injective=injective, boundary_isolines=on_isolines,
-                                               progress=progress)
-        except DirectionalError:
+        def attempt(rounding):
+            try:
+                return seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
+                                            rounding=rounding, density=density, injective=injective,
+                                            boundary_isolines=on_isolines, progress=progress)
+            except DirectionalError:
+                return None
+
+        integration = attempt("batch")
+        if round_singularities and (integration is None or faults(integration) != (0, 0)):
+            again = attempt("greedy")
+            if again is not None and (integration is None or faults(again) < faults(integration)):
+                integration = again
+        if integration is None:
             continue
-        return integration, bool(round_singularities and integration.unrounded_singularities == 0
-                                 and integration.unrounded_boundary == 0)
+        return integration, bool(round_singularities and faults(integration)[0] == 0)
     return None, False
 
 

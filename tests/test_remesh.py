@@ -113,6 +113,27 @@ def test_remesh_falls_back_and_says_so():
     assert np.mean([len(f) == 4 for f in result.faces]) > 0.8
 
 
+def test_rounding_that_leaves_folds_is_tried_again_greedily(monkeypatch):
+    # batch rounding is made to report folds: the cones are rounded again one at a time,
+    # and that result, without folds, is the one meshed
+    from dataclasses import replace
+
+    from core import remesh
+
+    roundings = []
+    real = remesh.seamless_integration
+
+    def folding_in_batches(*args, **kwargs):
+        roundings.append(kwargs["rounding"])
+        result = real(*args, **kwargs)
+        return replace(result, flipped=3) if kwargs["rounding"] == "batch" else result
+
+    monkeypatch.setattr(remesh, "seamless_integration", folding_in_batches)
+    result = core.quad_remesh(load_mesh("torus.obj"), 500)
+    assert roundings[:2] == ["batch", "greedy"]
+    assert result.pure_quad and "folds" not in result.message
+
+
 def test_quality_of_a_perfect_grid():
     n = 6
     x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
