@@ -68,7 +68,7 @@ def line_families(reduction):
     return np.array(rows, dtype=np.int64)
 
 
-def _exact_values(integration, mesh, singular_vertices, resolution):
+def _exact_values(integration, mesh, resolution):
     """Exact function values of every cut vertex: ((nVc, n) integer numerators, common denominator).
 
     The copies of a vertex along the cut are tied by the seam transitions
@@ -147,14 +147,12 @@ def _exact_values(integration, mesh, singular_vertices, resolution):
     rooted = np.flatnonzero(linked)
     values[rooted] = np.einsum("vij,vj->vi", R[rooted], snapped[root[group[rooted]]]) + scale * t[rooted]
     exact = [None] * nVc
-    singular = set(int(v) for v in singular_vertices)
     for g in np.unique(group[dst[open_]]).tolist():
         w = int(root[g])
         members = np.flatnonzero(group == g)
         transform = {int(y): (R[y], t[y]) for y in members}
         closing = [(int(dst[e]), (R_path[e], t_path[e])) for e in open_[group[dst[open_]] == g]]
-        value = _root_value(integration.functions[w], transform, closing, n, scale,
-                            int(cut.to_original[w]) in singular)
+        value = _root_value(integration.functions[w], transform, closing, n, scale)
         for y in members.tolist():
             exact[y] = [sum(int(R[y, i, j]) * value[j] for j in range(n)) + int(t[y, i]) for i in range(n)]
     return _common_denominator(exact, values, scale)
@@ -181,7 +179,7 @@ def _common_denominator(linked, snapped, scale):
     return numerators, D
 
 
-def _root_value(floats, transform, closing, n, scale, singular):
+def _root_value(floats, transform, closing, n, scale):
     """Exact value of a root cut vertex: snapped, or for a singular vertex the exact fixed
     point of the transform around it."""
     for y, (R2, t2) in closing:
@@ -217,21 +215,20 @@ def _cross(o, a, b):
     return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
 
-def mesh_isolines(integration, mesh, singular_vertices=()):
+def mesh_isolines(integration, mesh):
     """Polygon mesh of the integer isolines of a fully seamless integration.
 
     Parameters
     ----------
     integration : SeamlessIntegration (integral)
     mesh : TriMesh, the integrated (uncut) mesh.
-    singular_vertices : (k,) int64, the field's singular vertices.
 
     Returns
     -------
     IsolineMesh
     """
     families = line_families(integration.reduction)
-    numerators, D = _exact_values(integration, mesh, singular_vertices, resolution=24)
+    numerators, D = _exact_values(integration, mesh, resolution=24)
     F = integration.cut.F
     points = _Points(mesh)
     cells = _CellEdges()

@@ -211,12 +211,6 @@ def closest_faces_and_points(mesh, points, candidates=16, exact=False):
     return face, foot
 
 
-def _closest_faces(mesh, points, candidates=16, exact=False):
-    """(k,) int64 the face of a TriMesh nearest to every point (k, 3), as
-    :func:`closest_points` finds it."""
-    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)[0]
-
-
 _CHUNK = 8192  # points per batch of the closest-point search (its arrays hold some 600 floats a point)
 _PARALLEL_FROM = 1024  # points from which two threads share a search
 _THREADS = min(2, os.cpu_count() or 1)

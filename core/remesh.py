@@ -371,23 +371,22 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     def faults(integration):
         return (integration.unrounded_singularities + integration.unrounded_boundary, integration.flipped)
 
-    for round_singularities, on_isolines in ((True, align_boundary), (False, align_boundary), (False, False)):
-        def attempt(rounding):
-            try:
-                return seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
-                                            rounding=rounding, density=density, injective=injective,
-                                            boundary_isolines=on_isolines, progress=progress)
-            except DirectionalError:
-                return None
+    def attempt(round_singularities, on_isolines, rounding):
+        try:
+            return seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
+                                        rounding=rounding, density=density, injective=injective,
+                                        boundary_isolines=on_isolines, progress=progress)
+        except DirectionalError:
+            return None
 
-        integration = attempt("batch")
+    for round_singularities, on_isolines in ((True, align_boundary), (False, align_boundary), (False, False)):
+        integration = attempt(round_singularities, on_isolines, "batch")
         if round_singularities and (integration is None or faults(integration) != (0, 0)):
-            again = attempt("greedy")
+            again = attempt(round_singularities, on_isolines, "greedy")
             if again is not None and (integration is None or faults(again) < faults(integration)):
                 integration = again
-        if integration is None:
-            continue
-        return integration, bool(round_singularities and faults(integration)[0] == 0)
+        if integration is not None:
+            return integration, bool(round_singularities and faults(integration)[0] == 0)
     return None, False
 
 
@@ -622,7 +621,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
 
     t = time.perf_counter()
     report(0.7, "meshing the isolines")
-    polygons = mesh_isolines(integration, mesh, field.sing_local_cycles)
+    polygons = mesh_isolines(integration, mesh)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
     creases = (exact & ~mesh.is_boundary_edge) | detected
     edges, outer, on_boundary = _polygon_edges(len(polygons.V), polygons.faces)

@@ -19,7 +19,7 @@ def test_bumpy_meshes_to_pure_quads_of_the_same_topology():
     mesh = field.bundle.mesh
     res = core.seamless_integration(field, scale=12 / mesh.bounding_box_diagonal, round_singularities=True)
     assert res.unrounded_singularities == 0
-    qm = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    qm = core.mesh_isolines(res, mesh)
     assert qm.n_open_regions == 0
     assert set(qm.face_degrees) == {4}
     tm = _polygon_check(qm)
@@ -47,7 +47,7 @@ def test_exact_values_satisfy_every_seam_transition_exactly(N, round_singulariti
     reduction = core.triangular_symmetry(6) if N == 6 else None
     res = core.seamless_integration(field, scale=12 / mesh.bounding_box_diagonal, reduction=reduction,
                                     round_singularities=round_singularities)
-    numerators, D = _exact_values(res, mesh, field.sing_local_cycles, resolution=24)
+    numerators, D = _exact_values(res, mesh, resolution=24)
     np.testing.assert_allclose(numerators / D, res.functions, atol=1e-6)
     U_pinv = np.linalg.pinv(res.reduction)
     checked = 0
@@ -72,7 +72,7 @@ def test_singularity_free_torus_gives_a_regular_grid():
     field = core.principal_matching(
         core.power_field(tb, 4, np.arange(tb.n_spaces), pc.d_max, hard=False, weights=pc.confidence + 1e-3).to_raw())
     res = core.seamless_integration(field, scale=3.0, round_singularities=True)
-    qm = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    qm = core.mesh_isolines(res, mesh)
     assert set(qm.face_degrees) == {4} and qm.n_open_regions == 0
     tm = _polygon_check(qm)
     assert tm.euler_characteristic == 0 and tm.genus == 1
@@ -112,7 +112,7 @@ def test_every_N_meshes_to_completion(mesh_name, N):
     field = core.principal_matching(core.power_field(tb, N).to_raw())
     reduction = core.triangular_symmetry(6) if N == 6 else None
     res = core.seamless_integration(field, scale=6 / tb.mesh.bounding_box_diagonal, reduction=reduction)
-    qm = core.mesh_isolines(res, tb.mesh, field.sing_local_cycles)
+    qm = core.mesh_isolines(res, tb.mesh)
     assert len(qm.faces) > 10
     assert qm.face_degrees.min() >= 3
     # vertices are points of the input triangles they are recorded in
@@ -149,11 +149,11 @@ def test_chord_triangles_mesh_as_the_general_arrangement_does(monkeypatch, N):
         return rest
 
     monkeypatch.setattr(isoline_mesh, "_chord_cells", counting)
-    fast = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    fast = core.mesh_isolines(res, mesh)
     given, left = handled[0]
     assert given > mesh.n_faces / 4 and left < given / 10  # most crossed triangles take the direct cut
     monkeypatch.setattr(isoline_mesh, "_chord_cells", lambda mesh, triangles, *args: triangles)
-    general = core.mesh_isolines(res, mesh, field.sing_local_cycles)
+    general = core.mesh_isolines(res, mesh)
     assert fast.n_open_regions == general.n_open_regions
     assert len(fast.faces) == len(general.faces) > 100
     assert _polygons_by_position(fast) == _polygons_by_position(general)

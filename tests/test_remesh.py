@@ -205,7 +205,7 @@ def test_orientation_is_judged_against_the_input_faces_at_the_corners():
     point = np.array([[0.95, -0.95, 0.02]])
     from scipy.spatial import cKDTree
     assert cKDTree(box.barycenters).query(point)[1][0] not in top
-    assert core.quality._closest_faces(box, point)[0] in top
+    assert core.quality.closest_faces_and_points(box, point)[0][0] in top
     # a small quad lying on the top, counter-clockwise seen from above, is not flipped
     little = np.array([[0.9, -0.99, 0.02], [0.99, -0.99, 0.02], [0.99, -0.9, 0.02], [0.9, -0.9, 0.02]])
     assert core.mesh_quality(little, [np.arange(4)], box, samples=1000).flipped_faces == 0
@@ -317,7 +317,7 @@ def test_fitted_quads_straddle_the_surface_and_stray_less_far():
     assert fitted.hausdorff_symmetric < 0.75 * on.hausdorff_symmetric
 
     def outside(points):  # signed distance to the input, along its normal
-        faces = core.quality._closest_faces(mesh, points)
+        faces = core.quality.closest_faces_and_points(mesh, points)[0]
         return np.einsum("ij,ij->i", points - core.quality.closest_points(mesh, points), mesh.face_normals[faces])
 
     V = results[1].V

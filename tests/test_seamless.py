@@ -204,7 +204,7 @@ def test_locally_injective_map_has_no_folds_and_keeps_its_integers(round_singula
     assert moved.mean() < 0.5
     assert plain.energy < untangled.energy < 1.5 * plain.energy
     # and the isolines close into a mesh of the surface's topology
-    polygons = core.mesh_isolines(untangled, mesh, field.sing_local_cycles)
+    polygons = core.mesh_isolines(untangled, mesh)
     assert polygons.n_open_regions == 0
     quality = core.mesh_quality(polygons.V, polygons.faces, mesh, samples=1000)
     assert quality.manifold and quality.euler_characteristic == mesh.euler_characteristic
