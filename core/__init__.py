@@ -7,7 +7,7 @@ extension and standalone in scripts and tests. Array conventions are stated in
 """
 
 from .alignment import dihedral_angles, edge_constraints, sharp_edges, stroke_constraints
-from .combing import CutMesh, combing, cut_mesh_with_field_singularities, cut_mesh_with_singularities
+from .combing import CutMesh, combing, cut_graph, cut_mesh_with_field_singularities, cut_mesh_with_singularities
 from .conjugate import ConjugateField, closest_conjugate_pair, conjugacy_error, conjugate_field
 from .curl_reduction import CurlReducer, CurlReduction, polycurl, reduce_curl
 from .curvature import PrincipalCurvature, principal_curvature, shape_operator

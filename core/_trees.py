@@ -77,11 +77,7 @@ def spanning_forest(n_nodes, edges, roots=None, preferred=None):
     """
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     if preferred is not None and np.any(preferred):
-        weight = np.where(preferred, 1.0, 2.0)
-        mst = minimum_spanning_tree(
-            sp.coo_matrix((weight, (edges[:, 0], edges[:, 1])), shape=(n_nodes, n_nodes)).tocsr()
-        ).tocoo()
-        chosen = _edge_ids(edges, mst.row.astype(np.int64), mst.col.astype(np.int64), n_nodes)
+        chosen = np.flatnonzero(minimum_spanning_forest(n_nodes, edges, np.where(preferred, 1.0, 2.0)))
         parent, parent_edge = spanning_forest(n_nodes, edges[chosen], roots)
         parent_edge[parent_edge >= 0] = chosen[parent_edge[parent_edge >= 0]]
         return parent, parent_edge
@@ -107,11 +103,41 @@ def spanning_forest(n_nodes, edges, roots=None, preferred=None):
     parent[parent < 0] = -1
     parent_edge = np.full(n_nodes, -1, dtype=np.int64)
     child = np.flatnonzero(parent >= 0)
-    parent_edge[child] = _edge_ids(edges, child, parent[child], n_nodes)
+    parent_edge[child] = edge_ids(edges, child, parent[child], n_nodes)
     return parent, parent_edge
 
 
-def _edge_ids(edges, u, v, n_nodes):
+def minimum_spanning_forest(n_nodes, edges, weight):
+    """Edges of a minimum spanning forest of an undirected graph.
+
+    Parameters
+    ----------
+    n_nodes : int
+    edges : (m, 2) int64
+    weight : (m,) float64, positive. Of edges joining the same two nodes only the
+        lightest (the first of equals) can be chosen.
+
+    Returns
+    -------
+    (m,) bool: whether each edge is in the forest.
+    """
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    weight = np.asarray(weight, dtype=np.float64)
+    lo, hi = np.minimum(edges[:, 0], edges[:, 1]), np.maximum(edges[:, 0], edges[:, 1])
+    order = np.lexsort((np.arange(len(edges)), weight, hi, lo))
+    key = lo[order] * n_nodes + hi[order]
+    first = np.r_[True, key[1:] != key[:-1]] & (lo[order] != hi[order])
+    ids = order[first]
+    tree = minimum_spanning_tree(
+        sp.csr_matrix((weight[ids], (lo[ids], hi[ids])), shape=(n_nodes, n_nodes))
+    ).tocoo()
+    picked = np.searchsorted(key[first], tree.row.astype(np.int64) * n_nodes + tree.col)
+    chosen = np.zeros(len(edges), dtype=bool)
+    chosen[ids[picked]] = True
+    return chosen
+
+
+def edge_ids(edges, u, v, n_nodes):
     """Row of ``edges`` joining u[i] and v[i] (either direction); the first one if repeated."""
     key = np.minimum(edges[:, 0], edges[:, 1]) * n_nodes + np.maximum(edges[:, 0], edges[:, 1])
     order = np.argsort(key, kind="stable")

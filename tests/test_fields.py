@@ -152,6 +152,29 @@ def test_cut_mesh_is_a_disc_through_singularities(field_name):
     np.testing.assert_array_equal(cut.V, field.bundle.mesh.V[cut.to_original])
 
 
+def test_the_cut_between_two_singularities_is_their_shortest_path_whatever_the_numbering():
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    mesh = load_mesh("spherers.obj")
+    a, b = 5, 400
+    cut = core.cut_mesh_with_singularities(mesh, [a, b])
+    lengths = np.linalg.norm(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], axis=1)
+    weights = sp.csr_matrix((lengths, (mesh.EV[:, 0], mesh.EV[:, 1])), shape=(len(mesh.V),) * 2)
+    shortest = dijkstra(weights, directed=False, indices=a)[b]
+    assert abs(lengths[cut.cut_edges].sum() - shortest) < 1e-6 * shortest
+    # the same cut for the faces and vertices numbered otherwise, corners rotated
+    rng = np.random.default_rng(1)
+    relabel = rng.permutation(len(mesh.V))
+    new_of_old = np.argsort(relabel)
+    F = new_of_old[mesh.F[rng.permutation(mesh.n_faces)]]
+    F = np.take_along_axis(F, (np.arange(3) + rng.integers(0, 3, len(F))[:, None]) % 3, axis=1)
+    other = core.TriMesh(mesh.V[relabel], F)
+    again = core.cut_mesh_with_singularities(other, new_of_old[[a, b]])
+    key = lambda m, edges: {tuple(sorted(e)) for e in m.EV[edges].tolist()}
+    assert {tuple(sorted(relabel[list(e)])) for e in key(other, again.cut_edges)} == key(mesh, cut.cut_edges)
+
+
 def test_cut_without_singularities_still_gives_a_disc():
     mesh = load_mesh("spherers.obj")
     cut = core.cut_mesh_with_singularities(mesh, [])
