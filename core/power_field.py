@@ -43,27 +43,51 @@ def rayleigh_quotient(bundle, power, N):
     return smoothness_energy(bundle, y, N) / float(np.sum(bundle.masses * np.abs(y) ** 2))
 
 
-def _smallest_eigenvector(L, masses):
+def edge_power(bundle, N):
+    """(n_spaces,) complex128: the mesh's edges around every tangent space as one power
+    field, sum over the edges of |e| (e / |e|)^N in the space's basis (the edges of a
+    face; for vertex spaces, the edges at the vertex)."""
+    mesh = bundle.mesh
+    if bundle.element_kind == "face":
+        spaces = np.repeat(np.arange(mesh.n_faces), 3)
+        vectors = (mesh.V[np.roll(mesh.F, -1, axis=1)] - mesh.V[mesh.F]).reshape(-1, 3)
+    else:
+        spaces = mesh.EV.ravel()
+        vectors = np.repeat(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], 2, axis=0)
+    z = bundle.to_intrinsic(spaces, vectors)
+    length = np.abs(z)
+    power = np.where(length > 0, length * (z / np.where(length > 0, length, 1)) ** N, 0)
+    return np.bincount(spaces, power.real, bundle.n_spaces) + 1j * np.bincount(spaces, power.imag, bundle.n_spaces)
+
+
+def _smallest_eigenvector(L, masses, align=None):
     """Eigenvector of the smallest eigenvalue of L y = lambda M y (L complex Hermitian or
-    real symmetric, M = diag(masses)), normalised to sum(masses |y|^2) = sum(masses)."""
+    real symmetric, M = diag(masses)), normalised to sum(masses |y|^2) = sum(masses).
+
+    Its phase is free: with ``align`` ((n,) complex) it is the one that makes
+    ``vdot(align, y)`` real and positive; else (or where that is 0) the first space's
+    value is."""
     n = L.shape[0]
     dtype = np.complex128 if np.iscomplexobj(L.data) else np.float64
     if n == 1 or L.nnz == 0:
         return np.ones(n, dtype=dtype)
     M = sp.diags(masses).tocsc()
     shift = 1e-8 * abs(L.diagonal()).mean() / masses.mean()
-    # shift-invert needs the solves only to about the eigensolver's tolerance: a
-    # single-precision factorization, unrefined, is enough and twice as cheap
-    lu = factorize(L + shift * M, single_precision=True)
-    op = spla.LinearOperator(L.shape, matvec=lambda x: lu.solve(x, refine=False), dtype=dtype)
-    # a tolerance far below what a direction field needs and a short Lanczos basis (17
-    # solves instead of 31 on a 64k-face mesh); a random start, since on a symmetric mesh
-    # a constant one can be orthogonal to the smallest eigenvector
+    # Double precision and a tight tolerance: the unit-length flow downstream amplifies
+    # differences in this vector some ten-thousandfold (at a tolerance of 1e-6 and
+    # single-precision solves, renumbering bumpy's faces moved its cones). A short
+    # Lanczos basis; a random start, since on a symmetric mesh a constant one can be
+    # orthogonal to the smallest eigenvector.
+    lu = factorize(L + shift * M, single_precision=False)
+    op = spla.LinearOperator(L.shape, matvec=lu.solve, dtype=dtype)
     rng = np.random.default_rng(0)
     start = rng.normal(size=n) + (1j * rng.normal(size=n) if dtype == np.complex128 else 0.0)
-    _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start, ncv=min(8, n - 1), tol=1e-6)
+    _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start, ncv=min(8, n - 1), tol=1e-10)
     y = vec[:, 0]
-    if dtype == np.complex128:  # a fixed phase: the first space's power is real and positive
+    overlap = 0.0 if align is None else np.vdot(align, y)
+    if dtype == np.complex128 and align is not None and abs(overlap) > 1e-9 * np.abs(align).sum() * np.abs(y).max():
+        y = y * (np.conj(overlap) / abs(overlap))
+    elif dtype == np.complex128:  # the first space's power real and positive
         first = np.flatnonzero(np.abs(y) > 1e-8 * np.abs(y).max())[0]
         y = y * (np.conj(y[first]) / np.abs(y[first]))
     else:
@@ -137,9 +161,15 @@ class PowerFieldSolver:
         constrained = np.zeros(max(component.max() + 1, 1), dtype=bool)
         constrained[component[constrained_unknowns]] = True
         self._free_optimal = []
+        if not constrained.all():
+            # the phase that lines the field up with the mesh's edges, so that it does
+            # not depend on how the spaces are numbered
+            align = bundle.masses * edge_power(bundle, self.N)
+            if groups is not None:
+                align = groups.expansion(self.N).conj().T @ align
         for c in np.flatnonzero(~constrained):
             ids = np.flatnonzero(component == c)
-            self._free_optimal.append((ids, _smallest_eigenvector(L[ids][:, ids].tocsc(), masses[ids])))
+            self._free_optimal.append((ids, _smallest_eigenvector(L[ids][:, ids].tocsc(), masses[ids], align[ids])))
         solve_ids = np.flatnonzero(constrained[component])
         self._solve_ids = solve_ids
         if hard:
@@ -216,9 +246,9 @@ def unit_power_field(field, time, iterations=40):
     """The power field ``field`` relaxed towards a smooth field of unit length.
 
     The smallest eigenvector of :func:`power_field` minimises the energy per unit
-    ``sum(M |y|^2)``, which lets its magnitude fade: its cones gather where it is small
-    (a UV sphere with its triangles' diagonals all one way gets 7 of its 8 cones near one
-    pole). Alternating a heat-flow step ``(M + time L) y' = M y`` with normalisation to
+    ``sum(M |y|^2)``, which lets its magnitude fade: its cones drift to where it is small
+    (on a UV sphere with its triangles' diagonals all one way, the ring of six cones lies
+    0.2 above the equator). Alternating a heat-flow step ``(M + time L) y' = M y`` with normalisation to
     ``|y| = 1`` (Merriman, Bence and Osher's scheme, as Viertel and Osting 2019 use it
     for cross fields) instead moves towards the smoothest field of unit length, whose
     cones spread out. ``time`` (a squared length) sets how far the flow reaches per step;

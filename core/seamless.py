@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from .combing import combing, cut_mesh_with_singularities
+from .combing import combing, cut_mesh_with_singularities, nearest_to_centroids, position_hash
 from .elimination import null_space_basis
 from .errors import FieldError, UnsupportedError
 from .injectivity import branch_vertices, face_gradients, not_injective, untangle
@@ -383,13 +383,12 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     U_pinv = np.linalg.pinv(U)
 
     matched = principal_matching(field) if field.matching is None else field
-    preferred = None if groups is None else groups.internal
-    combed, seams = combing(matched, preferred)
     keep = None
     if groups is not None:
         keep = np.zeros(mesh.n_edges, dtype=bool)
         keep[bundle.inner_edges[groups.internal]] = True
     cut = cut_mesh_with_singularities(mesh, matched.sing_local_cycles, keep)
+    combed, seams = combing(matched, tree=cut.dual_tree[bundle.inner_edges])
     if not np.all(cut.cut_edges[bundle.inner_edges[seams]]):
         raise FieldError("Internal error: a seam of the combed field lies off the cut.")
     nVc, nF = len(cut.V), mesh.n_faces
@@ -447,10 +446,8 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             rows.append(row_ids); cols.append(wf * n + i); vals.append(-np.ones(k_cut))
             rows.append(row_ids); cols.append(n_f_vars + np.arange(k_cut) * n + i); vals.append(-np.ones(k_cut))
         r += k_cut * n
-    # gauge: one cut vertex per component at zero
-    first = np.full(mesh.n_components, nVc, dtype=np.int64)  # cutting leaves every component connected
-    np.minimum.at(first, np.repeat(mesh.face_component, 3), cut.F.ravel())
-    for w in first:
+    gauge = _gauge_vertices(mesh, cut, matched.sing_local_cycles if integral and round_singularities else ())
+    for w in gauge:
         for i in range(n):
             rows.append([r]); cols.append([w * n + i]); vals.append([1.0]); r += 1
     gradients = interleaved @ U_pinv.T  # (2 nF, n) target gradients of the independent functions
@@ -484,7 +481,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
 
     def lattice_for(integer_vertices):
         return seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, end_edge, Q_edge, integer_vertices,
-                            cut.to_original, first[first < nVc], np.c_[boundary_vars // n, boundary_vars % n],
+                            cut.to_original, gauge, np.c_[boundary_vars // n, boundary_vars % n],
                             boundary)
 
     def solved():
@@ -574,6 +571,25 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     flipped = int(not_injective(gx, gy, f[cut.F][:, :, :2], winding).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped, unrounded_boundary)
+
+
+def _gauge_vertices(mesh, cut, cones):
+    """(n_components,) int64: the cut vertex of every component whose values are held at
+    zero. A cone nearest the component's centroid where it has cones to round (they go
+    onto the grid anyway, so this fixes nothing more), else the vertex nearest it; of its
+    copies on the cut, the one at the corner of the face whose barycentre hashes lowest.
+    Geometric choices, so that the rounding does not depend on the numbering."""
+    is_cone = np.zeros(len(mesh.V), dtype=bool)
+    is_cone[np.asarray(cones, dtype=np.int64)] = True
+    anchor = nearest_to_centroids(mesh, is_cone)
+    anchor = np.where(anchor >= 0, anchor, nearest_to_centroids(mesh, np.ones(len(mesh.V), dtype=bool)))
+    face, corner = np.nonzero(np.isin(mesh.F, anchor))
+    owner = mesh.vertex_component[mesh.F[face, corner]]
+    order = np.lexsort((position_hash(mesh, mesh.barycenters[face]), owner))
+    first = np.r_[True, owner[order][1:] != owner[order][:-1]]
+    gauge = np.empty(mesh.n_components, dtype=np.int64)
+    gauge[owner[order][first]] = cut.F[face[order][first], corner[order][first]]
+    return gauge
 
 
 def _boundary_isolines(mesh, bundle, cut, gradients, tolerance=np.radians(30)):

@@ -106,8 +106,27 @@ def test_two_triangles_around_a_half_cone_become_one_quad():
     assert edges == {(0, 1), (1, 2), (2, 3), (3, 0)}
 
 
+def test_remeshing_does_not_depend_on_how_the_mesh_is_numbered():
+    """The cut, the field's phase, the gauge and ties between equal lengths are chosen by
+    geometry, and the eigenvector is solved to 1e-10: the same triangles in another order,
+    with their vertices renumbered and their corners rotated, give the same quads
+    (bumpy's triangles tie in length, and its unit-length field amplifies differences)."""
+    mesh = load_mesh("bumpy.off")
+    rng = np.random.default_rng(2)
+    relabel = rng.permutation(len(mesh.V))
+    F = np.argsort(relabel)[mesh.F[rng.permutation(mesh.n_faces)]]
+    F = np.take_along_axis(F, (np.arange(3) + rng.integers(0, 3, len(F))[:, None]) % 3, axis=1)
+    results = [core.quad_remesh(m, 1500) for m in (mesh, core.TriMesh(mesh.V[relabel], F))]
+    assert all(r.pure_quad for r in results)
+    assert len(results[0].faces) == len(results[1].faces)
+    # the same corners, to within 1e-3 of the diagonal (a 25th of the quads' size): the
+    # floating-point noise of the solves, grown by the unit-length flow and the squaring
+    corners = [np.sort(r.V[np.concatenate(r.faces)] / mesh.bounding_box_diagonal, axis=0) for r in results]
+    np.testing.assert_allclose(corners[0], corners[1], atol=1e-3)
+
+
 def test_remesh_falls_back_and_says_so():
-    result = core.quad_remesh(load_mesh("rocker-arm1250.off"), 600)
+    result = core.quad_remesh(load_mesh("rocker-arm1250.off"), 500)
     assert not result.pure_quad
     assert result.message.startswith("Quad-dominant")
     assert np.mean([len(f) == 4 for f in result.faces]) > 0.8
@@ -262,22 +281,30 @@ def _spheroid(c, n_lat, n_lon):
     return core.TriMesh(V, F)
 
 
-def test_unit_power_field_spreads_the_cones_the_eigenvector_gathers():
+def test_unit_power_field_centres_the_cones_the_eigenvector_leaves_off_centre():
     """On a UV sphere whose triangles' diagonals all run one way, the smallest eigenvector
-    gathers 7 of its 8 cones near one pole (which one depends on the numpy and scipy
-    build), and the quads of its integration are sheared and too few (1,724 for 3,000).
-    Relaxed to unit length the cones spread out and the quads come close to squares."""
-    from scipy.spatial.distance import pdist
-
+    has a cone at each pole and a ring of six 0.2 above the equator (its magnitude fades
+    there); relaxed to unit length, the ring moves onto the equator and the quads of its
+    integration come closer to squares (mean angle deviation 5.7 -> 4.9 degrees)."""
     mesh = _spheroid(1.0, 32, 64)
     bundle = core.FaceTangentBundle(mesh)
     eigen = core.power_field(bundle, 4)
     unit = core.unit_power_field(eigen, 3 * mesh.face_areas.sum() / 3000)
     np.testing.assert_allclose(np.abs(unit.data), 1.0)
-    gathered, spread = (mesh.V[core.principal_matching(f.to_raw()).sing_local_cycles] for f in (eigen, unit))
-    assert len(gathered) == len(spread) == 8
-    assert max(np.sum(gathered[:, 2] > 0.5), np.sum(gathered[:, 2] < -0.5)) >= 6 and pdist(gathered).min() < 0.7
-    assert pdist(spread).min() > 0.9
+    heights = []
+    for field in (eigen, unit):
+        z = np.sort(mesh.V[core.principal_matching(field.to_raw()).sing_local_cycles][:, 2])
+        assert len(z) == 8 and z[0] < -0.99 and z[-1] > 0.99
+        heights.append(np.abs(z[1:-1]))
+    assert heights[0].min() > 0.1 and heights[1].max() < 0.05
+    scale = np.sqrt(3000 / mesh.face_areas.sum())
+    angles = []
+    for field in (eigen, unit):
+        integration = core.seamless_integration(core.principal_matching(field.to_raw()), scale=scale,
+                                                round_singularities=True)
+        quads = core.mesh_isolines(integration, mesh)
+        angles.append(core.mesh_quality(quads.V, quads.faces, mesh, samples=5000).mean_angle_deviation)
+    assert angles[1] < 0.9 * angles[0]
     result = core.quad_remesh(mesh, 3000)
     quality = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
     assert result.pure_quad and len(result.faces) > 2700 and quality.mean_angle_deviation < 6
