@@ -191,21 +191,9 @@ def nearest_to_centroids(mesh, candidates):
 
 
 def cut_mesh_with_singularities(mesh, singular_vertices, keep_edges=None):
-    """Cut a mesh into topological discs, one per component, through the given vertices,
-    along :func:`cut_graph`: short paths joining the singularities (and boundaries), and
-    short loops around the handles.
-
-    Parameters
-    ----------
-    mesh : TriMesh
-    singular_vertices : (k,) int64
-    keep_edges : (nE,) bool, optional
-        Inner edges not to cut where possible (e.g. the diagonals inside polygons).
-
-    Returns
-    -------
-    CutMesh
-    """
+    """:class:`CutMesh`: the mesh cut into topological discs, one per component, along
+    :func:`cut_graph` (same parameters): short paths joining the singularities (and
+    boundaries), and short loops around the handles."""
     cut, dual_tree = cut_graph(mesh, singular_vertices, keep_edges)
     return _cut_along(mesh, cut, dual_tree)
 
