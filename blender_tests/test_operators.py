@@ -594,7 +594,7 @@ def test_parameterization_without_fold_overs(core):
     assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
     folds = []
     for injective in (False, True):
-        assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, injective=injective) == {'FINISHED'}
+        assert run(bpy.ops.directional.parameterize, ob, spacing=4.0, injective=injective) == {'FINISHED'}
         folds.append(_uv_folds(ob.data))
     assert folds[0] > 0 and folds[1] == 0, folds
 
