@@ -9,6 +9,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from ._trees import edge_ids, minimum_spanning_forest, spanning_forest, sum_to_root
 from .errors import FieldError, UnsupportedError
 from .matching import principal_matching
+from .trimesh import position_hash
 
 
 def combing(field, preferred=None, tree=None):
@@ -163,14 +164,6 @@ def cut_graph(mesh, singular_vertices, keep_edges=None):
     cut = left_off
     cut[parent_edge[_edges_towards_terminals(parent, ends)]] = True
     return cut, dual_tree
-
-
-def position_hash(mesh, points):
-    """(k,) float64 in [0, 1): a hash of where ``points`` (k, 3) lie in the mesh's
-    bounding box, to break ties between equal lengths without the numbering."""
-    lo = mesh.V[mesh.is_referenced].min(axis=0)
-    u = (points - lo) / max(mesh.bounding_box_diagonal, 1e-300)
-    return np.mod(u @ np.array([np.sqrt(2.0), np.sqrt(3.0), np.sqrt(5.0)]) * 7919.0, 1.0)
 
 
 def nearest_to_centroids(mesh, candidates):

@@ -17,6 +17,7 @@ from .errors import FieldError
 from .field import CartesianField
 from .index_prescription import IndexPrescriptionSolver
 from .matching import matching_for_rotations, with_matching
+from .trimesh import position_hash
 
 
 def split_cones(field, max_index=1, cancel_within=None, prescription=None):
@@ -59,8 +60,9 @@ def split_cones(field, max_index=1, cancel_within=None, prescription=None):
     A = sp.coo_matrix((np.ones(2 * len(EV)), (EV.ravel(), EV[:, ::-1].ravel())),
                       shape=(mesh.n_vertices, mesh.n_vertices)).tocsr()
     defect = mesh.angle_defects
+    tie = position_hash(mesh, mesh.V)  # equal indices and defects: by position, not number
     high = np.flatnonzero(old > max_index)
-    for r in high[np.argsort(-old[high], kind="stable")]:
+    for r in high[np.lexsort((tie[bundle.local_cycle_elements[high]], -old[high]))]:
         v = bundle.local_cycle_elements[r]
         ring = A.indices[A.indptr[v]:A.indptr[v + 1]]
         rows = row_of[ring]
@@ -69,7 +71,7 @@ def split_cones(field, max_index=1, cancel_within=None, prescription=None):
             room = new[rows] < max_index
             if not room.any():
                 break
-            order = np.lexsort((-defect[ring[room]], new[rows[room]]))
+            order = np.lexsort((tie[ring[room]], -defect[ring[room]], new[rows[room]]))
             target = rows[room][order[0]]
             new[r] -= 1
             new[target] += 1

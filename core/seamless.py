@@ -18,13 +18,14 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from .combing import combing, cut_mesh_with_singularities, nearest_to_centroids, position_hash
+from .combing import combing, cut_mesh_with_singularities, nearest_to_centroids
 from .elimination import null_space_basis
 from .errors import FieldError, UnsupportedError
 from .injectivity import branch_vertices, face_gradients, not_injective, untangle
 from .linear_solvers import ConstrainedSolver, regularizer
 from .seam_lattice import seam_basis, seam_lattice
 from .matching import principal_matching
+from .trimesh import position_hash
 
 _STIFF_RADIUS = 0.5  # grid spacings around a cone whose fan turns wrongly after rounding
 _STIFFNESS = 100.0  # their weight in the fitting energy, against 1 elsewhere

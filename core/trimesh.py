@@ -554,3 +554,12 @@ class FaceCover:
         level = np.clip(np.floor(np.log2(np.maximum(self.reach, 1e-300) / typical)), 0, _LEVELS - 1).astype(np.int64)
         return [(cKDTree(self.points[level == k]), self.owner[level == k], float(self.reach[level == k].max()))
                 for k in np.unique(level)]
+
+
+def position_hash(mesh, points):
+    """(k,) float64 in [0, 1): a hash of where ``points`` (k, 3) lie in the mesh's
+    bounding box, to break ties (between equal lengths, equal indices) by position
+    rather than by numbering."""
+    lo = mesh.V[mesh.is_referenced].min(axis=0)
+    u = (points - lo) / max(mesh.bounding_box_diagonal, 1e-300)
+    return np.mod(u @ np.array([np.sqrt(2.0), np.sqrt(3.0), np.sqrt(5.0)]) * 7919.0, 1.0)

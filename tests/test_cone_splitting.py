@@ -78,3 +78,26 @@ def test_close_opposite_cones_cancel():
     assert len(simpler.sing_local_cycles) < len(field.sing_local_cycles)
     assert simpler.sing_indices.sum() == 4 * mesh.euler_characteristic
     assert simpler.sing_indices.max() <= 1
+
+
+def test_cones_split_the_same_way_whatever_the_numbering():
+    # Where two cones could take the same neighbour, or two neighbours tie in index and
+    # angle defect, the vertices' positions decide, not their numbers. The knight's field
+    # as the remesher designs it at 3,000 faces, split as it splits it.
+    from core.remesh import _CANCEL, _designs
+
+    mesh = load_mesh("decimated-knight.off")
+    rng = np.random.default_rng(0)
+    F = mesh.F[rng.permutation(mesh.n_faces)]
+    F = np.take_along_axis(F, (np.arange(3) + rng.integers(0, 3, len(F))[:, None]) % 3, axis=1)
+    relabel = rng.permutation(len(mesh.V))
+    other = core.TriMesh(mesh.V[relabel], np.argsort(relabel)[F])
+    spacing = np.sqrt(mesh.face_areas.sum() / 3000)
+    cones = []
+    for m, original in ((mesh, np.arange(len(mesh.V))), (other, relabel)):
+        bundle = FaceTangentBundle(m)
+        none = np.zeros(m.n_edges, dtype=bool)
+        design = _designs(m, bundle, spacing, none, core.sharp_edges(m, np.radians(40)), None, None, 0.0, None)[0]
+        split = core.split_cones(core.principal_matching(design.to_raw()), cancel_within=_CANCEL * spacing)
+        cones.append(sorted(zip(original[split.sing_local_cycles].tolist(), split.sing_indices.tolist())))
+    assert cones[0] == cones[1]
