@@ -67,8 +67,8 @@ def blender_mesh(name):
     V = np.array([v.co[:] for v in me.vertices])
     F = np.array([p.vertices[:] for p in me.polygons])
     # The triangles come in the order their source gives (the file's, or Blender's). Blender
-    # hands the UV sphere's back in an order that differs from run to run, and every
-    # remesher's result with it (ours 2894-3010 faces, all pure quads): its row varies.
+    # hands the UV sphere's back in an order that differs from run to run: QuadriFlow's and
+    # Instant Meshes' results vary with it; ours does not depend on the order.
     return ob, V, F
 
 
