@@ -337,6 +337,28 @@ def test_quad_remesh_of_suzanne_is_pure_quads(core):
     assert len(out.boundary_loops) == len(mesh.boundary_loops) == 4
 
 
+def test_quad_remesh_even_out_cones_squares_suzannes_quads(core):
+    """Even Out Cones relaxes the feature-following field: on Suzanne subdivided once the
+    quads stay pure and come closer to squares (core measurement: 5.5 -> 4.7 degrees)."""
+    ob = _suzanne()
+    mod = ob.modifiers.new("sub", 'SUBSURF')
+    mod.levels = 1
+    with bpy.context.temp_override(active_object=ob, object=ob):
+        bpy.ops.object.modifier_apply(modifier=mod.name)
+    V, T, _ = arrays(ob)
+    mesh = core.TriMesh(V, T)
+    angles = []
+    for relax in (False, True):
+        before = set(_results(ob, "quad_remesh"))
+        assert run(bpy.ops.directional.quad_remesh, ob, target_faces=3000, relax_field=relax) == {'FINISHED'}
+        (quads,) = set(_results(ob, "quad_remesh")) - before
+        polygons = [np.array(p.vertices) for p in quads.data.polygons]
+        assert all(len(p) == 4 for p in polygons)
+        Vq, _, _ = arrays(quads)
+        angles.append(core.mesh_quality(Vq, polygons, mesh, samples=5_000).mean_angle_deviation)
+    assert angles[1] < 0.95 * angles[0], angles
+
+
 def _stored_field(ob, core):
     """The stored field of ob, expanded to its triangles (core mesh, bundle, field)."""
     V, T, P = arrays(ob)

@@ -242,23 +242,30 @@ def power_field(bundle, N, spaces=(), vectors=None, hard=True, weights=None, smo
     return PowerFieldSolver(bundle, N, spaces, hard, weights, smoothness, groups).solve(vectors)
 
 
-def unit_power_field(field, time, iterations=40):
+def unit_power_field(field, time, iterations=40, spaces=(), vectors=None, weights=None):
     """The power field ``field`` relaxed towards a smooth field of unit length.
 
     The smallest eigenvector of :func:`power_field` minimises the energy per unit
     ``sum(M |y|^2)``, which lets its magnitude fade: its cones drift to where it is small
     (on a UV sphere with its triangles' diagonals all one way, the ring of six cones lies
-    0.2 above the equator). Alternating a heat-flow step ``(M + time L) y' = M y`` with normalisation to
-    ``|y| = 1`` (Merriman, Bence and Osher's scheme, as Viertel and Osting 2019 use it
-    for cross fields) instead moves towards the smoothest field of unit length, whose
-    cones spread out. ``time`` (a squared length) sets how far the flow reaches per step;
-    about three squared grid spacings suit quad meshing.
+    0.2 above the equator). Alternating a heat-flow step ``(M + time L) y' = M y`` with
+    normalisation to ``|y| = 1`` (Merriman, Bence and Osher's scheme, as Viertel and
+    Osting 2019 use it for cross fields) instead moves towards the smoothest field of
+    unit length, whose cones spread out. ``time`` (a squared length) sets how far the
+    flow reaches per step; about three squared grid spacings suit quad meshing.
+
+    With soft constraints (as :func:`power_field` takes them) the flow is that of the
+    smoothness energy plus ``sum w |y - c|^2``: ``(M + time (L + W)) y' = M y + time W c``.
+    A field that follows features keeps following them, while its magnitude, which fades
+    where features disagree, is evened out.
 
     Parameters
     ----------
     field : CartesianField of kind "power" on its bundle
     time : float
     iterations : int
+    spaces : (k,) int64, optional; vectors : (k,) complex or (k, 3) float; weights : (k,) float
+        Soft constraints: directions in those tangent spaces, and their weights (default 1).
 
     Returns
     -------
@@ -266,8 +273,21 @@ def unit_power_field(field, time, iterations=40):
     """
     bundle = field.bundle
     masses = bundle.masses
-    solver = factorize((sp.diags(masses) + time * connection_laplacian(bundle, field.N)).tocsc())
+    spaces = np.asarray(spaces, dtype=np.int64).ravel()
+    stiffness = np.zeros(bundle.n_spaces)
+    pull = np.zeros(bundle.n_spaces, dtype=np.complex128)
+    if spaces.size:
+        vectors = np.asarray(vectors)
+        if vectors.ndim == 2:
+            vectors = bundle.to_intrinsic(spaces, vectors)
+        weights = np.ones(spaces.size) if weights is None else np.asarray(weights, dtype=np.float64).ravel()
+        if vectors.shape != spaces.shape or weights.shape != spaces.shape or np.any(np.abs(vectors) == 0):
+            raise FieldError("Soft constraints need one non-zero direction and one weight per space.")
+        np.add.at(stiffness, spaces, weights)
+        np.add.at(pull, spaces, weights * (vectors / np.abs(vectors)) ** field.N)
+    L = connection_laplacian(bundle, field.N)
+    solver = factorize((sp.diags(masses) + time * (L + sp.diags(stiffness))).tocsc())
     y = np.asarray(field.data, dtype=np.complex128)
     for _ in range(iterations):
-        y = solver.solve(masses * y / np.maximum(np.abs(y), 1e-300))
+        y = solver.solve(masses * y / np.maximum(np.abs(y), 1e-300) + time * pull)
     return CartesianField(bundle, field.N, "power", y / np.maximum(np.abs(y), 1e-300))

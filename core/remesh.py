@@ -41,6 +41,7 @@ _SNAP_CREASE = np.radians(110)
 _CREASE_REACH = 0.5  # grid spacings an output vertex may move to reach such a crease
 _MAX_TURN = np.radians(20)  # across one edge, beyond which soft feature alignment is dropped
 _UNIT_FLOW = 3.0  # squared grid spacings of heat flow per step towards a unit field (unit_power_field)
+_RELAX_ROUNDS = 20  # heat-flow steps that relax a field following features (relax_field)
 
 
 @dataclass(frozen=True, eq=False)
@@ -455,10 +456,13 @@ def _fit_to_surface(mesh, V, faces, held, boundary_edges):
     return fitted
 
 
-def _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight, symmetry):
+def _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight, symmetry,
+             relax=False):
     """The 4-fields to integrate, in order of preference: following the ``exact`` edges
     ((nE,) bool) and the guides exactly, the ``detected`` sharp ones ((nE,) bool) softly
-    (see :func:`quad_remesh`)."""
+    (see :func:`quad_remesh`). With ``relax`` the fields are relaxed towards unit length
+    with their constraints kept (:func:`unit_power_field`), and those as first designed
+    follow as fallbacks."""
     f_e, d_e = edge_constraints(mesh, exact) if exact.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
     if guide_faces is not None and len(guide_faces):
         guide_faces = np.asarray(guide_faces, dtype=np.int64)
@@ -473,37 +477,48 @@ def _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directio
         keep = ~np.isin(f_s, f_e)
         f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
     strength = np.r_[np.full(firm, _FIRM), np.full(len(f_e) - firm, _FEATURE_WEIGHT)]
-    designs = None
     if symmetry is not None:
         if curvature_weight > 0:
             raise FieldError("Symmetric remeshing does not take curvature alignment.")
         mirror = mirror_symmetry(bundle, symmetry[0], symmetry[1], tolerance=1e-3 * mesh.bounding_box_diagonal)
-        field = symmetric_power_field(bundle, 4, mirror, f_e, d_e)
-    elif curvature_weight > 0:
+        return [symmetric_power_field(bundle, 4, mirror, f_e, d_e)]  # relaxing would break the symmetry
+    if not len(f_e) and curvature_weight <= 0:
+        return [unit_power_field(power_field(bundle, 4), _UNIT_FLOW * spacing ** 2)]
+    designed = {}  # id of each relaxed field: the field as designed
+
+    def soft(spaces, directions, weights, hard=False):
+        field = power_field(bundle, 4, spaces, directions, hard=hard, weights=None if hard else weights)
+        if not relax:
+            return field
+        relaxed = unit_power_field(field, _UNIT_FLOW * spacing ** 2, _RELAX_ROUNDS, spaces, directions, weights)
+        designed[id(relaxed)] = field
+        return relaxed
+
+    directions = bundle.to_intrinsic(f_e, d_e)
+    designs = None
+    if curvature_weight > 0:
         pc = principal_curvature(bundle)
         faces = np.arange(bundle.n_spaces)
-        directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
-        directions[f_e] = bundle.to_intrinsic(f_e, d_e)
+        all_directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
+        all_directions[f_e] = directions
         weights[f_e] = strength
-        field = power_field(bundle, 4, faces, directions, hard=False, weights=weights)
+        field = soft(faces, all_directions, weights)
     elif firm < len(f_e):
-        field = power_field(bundle, 4, f_e, bundle.to_intrinsic(f_e, d_e), hard=False, weights=strength)
+        field = soft(f_e, directions, strength)
         # Where soft features disagree (creases meeting at a corner) the field may turn by
         # tens of degrees across one edge, which quads cannot follow: the map collapses
         # there. The faces around such edges are left free; the field as designed stays
         # the second choice, should the freed one not round onto the grid.
-        soft = np.arange(len(f_e)) >= firm
+        soft_ones = np.arange(len(f_e)) >= firm
         turning = np.abs(principal_matching(field.to_raw()).effort) / 4 > _MAX_TURN
-        free = soft & np.isin(f_e, bundle.adjacency[turning].ravel())
+        free = soft_ones & np.isin(f_e, bundle.adjacency[turning].ravel())
         if free.any():
             keep = ~free
-            designs = [power_field(bundle, 4, f_e[keep], bundle.to_intrinsic(f_e[keep], d_e[keep]), hard=False,
-                                   weights=strength[keep]), field]
-    elif len(f_e):
-        field = power_field(bundle, 4, f_e, d_e)
+            designs = [soft(f_e[keep], directions[keep], strength[keep]), field]
     else:
-        field = unit_power_field(power_field(bundle, 4), _UNIT_FLOW * spacing ** 2)
-    return designs or [field]
+        field = soft(f_e, directions, strength, hard=True)
+    designs = designs or [field]
+    return designs + [designed[id(f)] for f in designs if id(f) in designed]
 
 
 def _density(mesh, bundle, spacing, adaptive, chord_tolerance):
@@ -518,7 +533,7 @@ def _density(mesh, bundle, spacing, adaptive, chord_tolerance):
 
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
-                chord_tolerance=0.008, fit_surface=True, injective=True, progress=None):
+                chord_tolerance=0.008, fit_surface=True, injective=True, relax_field=False, progress=None):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     A 4-field is designed and its cones split, integrated seamlessly with the cones on
@@ -566,6 +581,17 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     injective : bool
         Remove fold-overs from the parameterization before meshing (see
         :func:`seamless_integration`); folds make overlapping, non-manifold quads.
+    relax_field : bool
+        Relax a field that follows features, boundaries or guides towards unit length,
+        with them kept as soft constraints (:func:`unit_power_field`): where they
+        disagree its magnitude no longer fades, so its cones spread out instead of
+        gathering there. On organic shapes the quads come closer to squares (at 3,000
+        faces, mean angle deviation: Suzanne-63k 7.0 -> 4.5 degrees, Suzanne-15.7k
+        5.7 -> 4.2, the knight 8.9 -> 7.7); on CAD parts and along boundaries, where the
+        cones belong at the corners, it can do worse (vase 2.0 -> 2.4), and rounding the
+        spread cones takes more solves (Suzanne-63k: about 1.6 s more). The fields as
+        designed remain the fallbacks. Fields on meshes without features are relaxed
+        always.
     progress : callable(fraction, text), optional
         Called before every stage; an exception it raises stops the remeshing.
 
@@ -596,7 +622,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         prescription = pool.submit(lambda: IndexPrescriptionSolver(bundle, 4).prepare_rotations())
         search = pool.submit(lambda: (mesh.face_cover.levels, mesh.edge_frames))
         designs = _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight,
-                           symmetry)
+                           symmetry, relax_field)
         density, prescription = density.result(), prescription.result()
         search.result()
     times["field"] = time.perf_counter() - t
@@ -611,9 +637,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
                                 prescription=prescription)
         result, rounded = _integrate(candidate, spacing, align_boundary, density, injective,
                                      lambda fraction, text: report(0.5 + 0.2 * fraction, text))
-        if result is not None and (integration is None or rounded):
+        # cones on the grid first, then fewer folds (a fold leaves regions open)
+        if result is not None and (integration is None
+                                   or (rounded, -result.flipped) > (pure, -integration.flipped)):
             integration, pure, field = result, rounded, candidate
-        if pure:
+        if pure and integration.flipped == 0:
             break
     if integration is None:
         raise FieldError("The field could not be integrated seamlessly.")

@@ -685,6 +685,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     adaptive: REMESH_PROPERTIES["adaptive"]
     tolerance: REMESH_PROPERTIES["tolerance"]
     fit_surface: REMESH_PROPERTIES["fit_surface"]
+    relax_field: REMESH_PROPERTIES["relax_field"]
     symmetry: DESIGN_PROPERTIES["symmetry"]
     align_strokes: DESIGN_PROPERTIES["align_strokes"]
     guide_object: DESIGN_PROPERTIES["guide_object"]
@@ -709,7 +710,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
                        curvature_weight=self.curvature_weight, feature_edges=features, guide_faces=guide_faces,
                        guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive,
                        chord_tolerance=self.tolerance / 100 or None, fit_surface=self.fit_surface,
-                       injective=self.injective)
+                       injective=self.injective, relax_field=self.relax_field)
         target = self.target_faces
 
         def work(progress):

@@ -121,11 +121,13 @@ class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):
         layout.prop(settings, "remesh_adaptive")
         layout.prop(settings, "remesh_tolerance")
         layout.prop(settings, "remesh_fit_surface")
+        layout.prop(settings, "remesh_relax_field")
         layout.label(text="Symmetry and guide strokes: as in the Field panel")
         op = layout.operator("directional.quad_remesh", icon='MOD_REMESH')
         op.target_faces, op.curvature_weight = settings.remesh_faces, settings.remesh_curvature
         op.adaptive, op.symmetry = settings.remesh_adaptive, settings.symmetry
         op.tolerance, op.fit_surface = settings.remesh_tolerance, settings.remesh_fit_surface
+        op.relax_field = settings.remesh_relax_field
         op.align_strokes, op.guide_object = settings.align_strokes, settings.guide_object
 
 

@@ -86,6 +86,11 @@ REMESH_PROPERTIES = dict(
                                          "and the surface's own vertices beneath them, stray no further than their "
                                          "corners (off: every vertex on the surface)",
                              default=True),
+    relax_field=BoolProperty(name="Even Out Cones",
+                             description="Relax the feature-following field towards unit length before meshing: "
+                                         "its singularities spread out and the quads come closer to squares on "
+                                         "organic shapes, at the cost of a slower integration",
+                             default=False),
 )
 
 

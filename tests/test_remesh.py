@@ -125,6 +125,38 @@ def test_remeshing_does_not_depend_on_how_the_mesh_is_numbered():
     np.testing.assert_allclose(corners[0], corners[1], atol=1e-3)
 
 
+def test_relaxing_the_field_spreads_the_knights_cones_and_squares_its_quads():
+    """The knight's soft features disagree at its corners, where the designed field fades
+    and gathers cones (121 irregular vertices at 3,000 faces); relaxed towards unit length
+    with the features kept, fewer cones remain and the quads come closer to squares
+    (mean angle deviation 8.9 -> 7.7 degrees)."""
+    mesh = load_mesh("decimated-knight.off")
+    measured = []
+    for relax in (False, True):
+        result = core.quad_remesh(mesh, 3000, relax_field=relax)
+        quality = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
+        assert result.pure_quad and quality.hausdorff_symmetric < 0.01
+        measured.append((quality.mean_angle_deviation, quality.irregular_vertices))
+    assert measured[1][0] < 0.93 * measured[0][0] and measured[1][1] < measured[0][1]
+
+
+def test_a_relaxed_field_keeps_following_its_constraints():
+    mesh = load_mesh("rocker-arm1250.off")
+    bundle = core.FaceTangentBundle(mesh)
+    faces, directions = core.edge_constraints(mesh, core.sharp_edges(mesh, np.radians(40)))
+    directions = bundle.to_intrinsic(faces, directions)
+    designed = core.power_field(bundle, 4, faces, directions, hard=False)
+    relaxed = core.unit_power_field(designed, 3 * mesh.face_areas.sum() / 3000, 20, faces, directions)
+    np.testing.assert_allclose(np.abs(relaxed.data), 1.0)
+    target = (directions / np.abs(directions)) ** 4
+    # the power field's angle to the constraints (4x the directions' angle), in degrees
+    gap = lambda field: np.degrees(np.abs(np.angle(field.data[faces] * np.conj(target)))) / 4
+    # measured: 2.6 degrees designed, 3.4 relaxed, 8.4 relaxed without the constraints
+    assert np.median(gap(relaxed)) < 1.5 * np.median(gap(designed))
+    free = core.unit_power_field(designed, 3 * mesh.face_areas.sum() / 3000, 20)
+    assert np.median(gap(free)) > 2 * np.median(gap(relaxed))
+
+
 def test_remesh_falls_back_and_says_so():
     result = core.quad_remesh(load_mesh("rocker-arm1250.off"), 500)
     assert not result.pure_quad
