@@ -1,6 +1,6 @@
 """Quad remeshers side by side, same target face count, same run: this project's
-quad_remesh, Blender's QuadriFlow (bpy.ops.object.quadriflow_remesh) and Instant
-Meshes (pyinstantmeshes, pure-quad mode). Every (mesh, method) runs in its own
+quad_remesh (as it comes, and with Even Out Cones: relax_field), Blender's QuadriFlow
+(bpy.ops.object.quadriflow_remesh) and Instant Meshes (pyinstantmeshes, pure-quad mode). Every (mesh, method) runs in its own
 process so that its peak memory is its own. Prints one table per mesh.
 
 Usage (in an environment with bpy, scipy and pyinstantmeshes; `make bench-remesh`):
@@ -22,7 +22,7 @@ sys.path.insert(0, ROOT)
 
 MESHES = ["suzanne-2", "suzanne-3", "uv-sphere", "torus", "open-cylinder",
           "bumpy.off", "decimated-knight.off", "rocker-arm1250.off", "spherers.obj", "torus.obj"]
-METHODS = ["directional", "quadriflow", "instant-meshes"]
+METHODS = ["directional", "directional-even", "quadriflow", "instant-meshes"]
 
 
 def blender_mesh(name):
@@ -78,8 +78,8 @@ def run_one(mesh_name, method, target):
     ob, V, F = blender_mesh(mesh_name)
     reference = core.TriMesh(V, F)
     t = time.perf_counter()
-    if method == "directional":
-        result = core.quad_remesh(reference, target)
+    if method.startswith("directional"):
+        result = core.quad_remesh(reference, target, relax_field=method == "directional-even")
         out_V, out_F, note = result.V, result.faces, result.message
     elif method == "quadriflow":
         import bpy
