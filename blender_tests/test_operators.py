@@ -11,9 +11,16 @@ OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "sho
              "import_field", "export_field"]
 
 
-def _suzanne():
+def _suzanne(levels=0):
+    """Blender's Suzanne, subdivided ``levels`` times (the modifier applied)."""
     bpy.ops.mesh.primitive_monkey_add()
-    return bpy.context.active_object
+    ob = bpy.context.active_object
+    if levels:
+        mod = ob.modifiers.new("sub", 'SUBSURF')
+        mod.levels = levels
+        with bpy.context.temp_override(active_object=ob, object=ob):
+            bpy.ops.object.modifier_apply(modifier=mod.name)
+    return ob
 
 
 def _torus():
@@ -319,11 +326,7 @@ def test_quad_remesh_makes_a_new_quad_object(core):
 
 def test_quad_remesh_of_suzanne_is_pure_quads(core):
     """Blender's Suzanne, subdivided once: its eye holes' rims lie on isolines too."""
-    ob = _suzanne()
-    mod = ob.modifiers.new("sub", 'SUBSURF')
-    mod.levels = 1
-    with bpy.context.temp_override(active_object=ob, object=ob):
-        bpy.ops.object.modifier_apply(modifier=mod.name)
+    ob = _suzanne(levels=1)
     V, T, _ = arrays(ob)
     mesh = core.TriMesh(V, T)
     assert run(bpy.ops.directional.quad_remesh, ob, target_faces=3000) == {'FINISHED'}
@@ -340,11 +343,7 @@ def test_quad_remesh_of_suzanne_is_pure_quads(core):
 def test_quad_remesh_even_out_cones_squares_suzannes_quads(core):
     """Even Out Cones relaxes the feature-following field: on Suzanne subdivided once the
     quads stay pure and come closer to squares (core measurement: 5.5 -> 4.7 degrees)."""
-    ob = _suzanne()
-    mod = ob.modifiers.new("sub", 'SUBSURF')
-    mod.levels = 1
-    with bpy.context.temp_override(active_object=ob, object=ob):
-        bpy.ops.object.modifier_apply(modifier=mod.name)
+    ob = _suzanne(levels=1)
     V, T, _ = arrays(ob)
     mesh = core.TriMesh(V, T)
     angles = []

@@ -55,8 +55,7 @@ def edge_power(bundle, N):
         spaces = mesh.EV.ravel()
         vectors = np.repeat(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], 2, axis=0)
     z = bundle.to_intrinsic(spaces, vectors)
-    length = np.abs(z)
-    power = np.where(length > 0, length * (z / np.where(length > 0, length, 1)) ** N, 0)
+    power = z ** N / np.maximum(np.abs(z), 1e-300) ** (N - 1)  # |z| (z / |z|)^N
     return np.bincount(spaces, power.real, bundle.n_spaces) + 1j * np.bincount(spaces, power.imag, bundle.n_spaces)
 
 
@@ -84,12 +83,13 @@ def _smallest_eigenvector(L, masses, align=None):
     start = rng.normal(size=n) + (1j * rng.normal(size=n) if dtype == np.complex128 else 0.0)
     _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start, ncv=min(8, n - 1), tol=1e-10)
     y = vec[:, 0]
-    overlap = 0.0 if align is None else np.vdot(align, y)
-    if dtype == np.complex128 and align is not None and abs(overlap) > 1e-9 * np.abs(align).sum() * np.abs(y).max():
-        y = y * (np.conj(overlap) / abs(overlap))
-    elif dtype == np.complex128:  # the first space's power real and positive
-        first = np.flatnonzero(np.abs(y) > 1e-8 * np.abs(y).max())[0]
-        y = y * (np.conj(y[first]) / np.abs(y[first]))
+    if dtype == np.complex128:
+        overlap = 0.0 if align is None else np.vdot(align, y)
+        if align is not None and abs(overlap) > 1e-9 * np.abs(align).sum() * np.abs(y).max():
+            y = y * (np.conj(overlap) / abs(overlap))
+        else:  # the first space's power real and positive
+            first = np.flatnonzero(np.abs(y) > 1e-8 * np.abs(y).max())[0]
+            y = y * (np.conj(y[first]) / np.abs(y[first]))
     else:
         y = y * np.sign(y[np.argmax(np.abs(y) > 1e-8 * np.abs(y).max())])
     return y * np.sqrt(masses.sum() / np.real(np.vdot(y, masses * y)))
