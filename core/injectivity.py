@@ -27,6 +27,8 @@ import scipy.sparse.linalg as spla
 
 from .linear_solvers import ConstrainedSolver, regularizer
 
+_MAX_PENALTY = 1e6  # the fold penalty's weight grows fourfold per step up to this
+
 
 def face_gradients(G, F):
     """(nF, 3) x and (nF, 3) y coefficients of the per-face gradient of a corner function.
@@ -359,8 +361,10 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, mar
         for _ in range(max_iterations):
             if fewest == 0 or not wrapped_phase and np.all(determinant_terms(x)[0] > 0):
                 break
-            x = line_search(x, step(x, penalty, w), penalty, w)
-            w = min(4.0 * w, 1e6)
+            moved = line_search(x, step(x, penalty, w), penalty, w)
+            if moved is x and w == _MAX_PENALTY:
+                break  # stuck at the stiffest penalty: every further step would be the same
+            x, w = moved, min(4.0 * w, _MAX_PENALTY)
             left = int(bad(x).sum())
             if left < fewest:
                 best, fewest = x, left

@@ -157,6 +157,32 @@ def test_a_relaxed_field_keeps_following_its_constraints():
     assert np.median(gap(free)) > 2 * np.median(gap(relaxed))
 
 
+def test_rounding_spares_the_solves_the_seam_lattice_shows_would_fail(monkeypatch):
+    """A rounding choice whose values, as the seam lattice then determines them, already
+    put two cones on one grid point or a cone onto a boundary isoline is refused without
+    a solve: the rocker arm's relaxed fields at 1,000 faces round to the same maps with
+    fewer solves (measured: 11 + 69 against 22 + 70)."""
+    mesh = load_mesh("rocker-arm1250.off")
+    integrate = core.remesh.seamless_integration
+    runs = []
+
+    def recorded(*args, **kwargs):
+        runs[-1].append(integrate(*args, **kwargs))
+        return runs[-1][-1]
+
+    monkeypatch.setattr(core.remesh, "seamless_integration", recorded)
+    for foresee in (True, False):
+        monkeypatch.setattr(core.seamless, "_FORESEE_COLLISIONS", foresee)
+        runs.append([])
+        core.quad_remesh(mesh, 1000, relax_field=True)
+    foreseen, solved = runs
+    assert len(foreseen) == len(solved)
+    for a, b in zip(foreseen, solved):
+        np.testing.assert_array_equal(np.rint(a.translations), np.rint(b.translations))
+        np.testing.assert_allclose(a.functions, b.functions, rtol=0, atol=1e-9)
+    assert sum(r.solves for r in foreseen) < 0.9 * sum(r.solves for r in solved)
+
+
 def test_remesh_falls_back_and_says_so():
     result = core.quad_remesh(load_mesh("rocker-arm1250.off"), 500)
     assert not result.pure_quad

@@ -265,7 +265,7 @@ def test_injectivity_leaves_fold_free_maps_alone():
     np.testing.assert_array_equal(untangled.functions, plain.functions)
 
 
-def test_injectivity_reports_the_folds_it_cannot_remove():
+def test_injectivity_reports_the_folds_it_cannot_remove(monkeypatch):
     # the decimated knight's field has singularities on neighbouring vertices: rounded, a few
     # triangles have all corners pinned onto one grid line
     mesh = load_mesh("decimated-knight.off")
@@ -274,8 +274,19 @@ def test_injectivity_reports_the_folds_it_cannot_remove():
     field = core.principal_matching(core.power_field(bundle, 4, faces, directions).to_raw())
     scale = np.sqrt(3000 / mesh.face_areas.sum())
     plain = core.seamless_integration(field, scale=scale)
+    steps = []
+
+    class Counted(core.injectivity.ConstrainedSolver):
+        def __init__(self, *args, **kwargs):
+            steps.append(1)
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(core.injectivity, "ConstrainedSolver", Counted)
     untangled = core.seamless_integration(field, scale=scale, injective=True)
     assert 0 < untangled.flipped < plain.flipped
+    # where the penalty is at its stiffest and no step helps, the region stops there
+    # instead of repeating it to the last iteration (measured: 121 steps instead of 295)
+    assert len(steps) < 150
     assert count_folded(untangled) == untangled.flipped
     assert seam_residuals(untangled, field)[0] < 1e-9
 
