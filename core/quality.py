@@ -65,12 +65,10 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         a = np.roll(P, -1, axis=1) - P
         b = np.roll(P, 1, axis=1) - P
         la, lb = np.linalg.norm(a, axis=2), np.linalg.norm(b, axis=2)
-        cos = np.einsum("ijk,ijk->ij", a, b) / (la * lb)
-        angle = np.degrees(np.arccos(np.clip(cos, -1, 1)))
         normal = np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1])
         normal /= np.linalg.norm(normal, axis=1, keepdims=True)
         jac = np.einsum("ijk,ik->ij", np.cross(a, b), normal) / (la * lb)
-        dev = np.abs(angle - 90.0)
+        dev = np.abs(np.degrees(corner_angles(P)) - 90.0)
         mean_dev, max_dev = float(dev.mean()), float(dev.max())
         min_j, mean_j = float(jac.min()), float(jac.mean())
     else:
@@ -194,6 +192,14 @@ def polygons_by_degree(faces):
         which = np.flatnonzero(degrees == d)
         groups.append((which, np.array([faces[i] for i in which], dtype=np.int64).reshape(-1, d)))
     return groups
+
+
+def corner_angles(P):
+    """(p, d) float64 the corner angles in radians of polygons given by their corners
+    P (p, d, 3), between the edges to the corners either side."""
+    a, b = np.roll(P, -1, axis=1) - P, np.roll(P, 1, axis=1) - P
+    cos = np.einsum("ijk,ijk->ij", a, b) / np.maximum(np.linalg.norm(a, axis=2) * np.linalg.norm(b, axis=2), 1e-300)
+    return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
 def closest_points(mesh, points, candidates=16, exact=False):

@@ -15,7 +15,8 @@ from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .power_field import power_field, unit_power_field
-from .quality import closest_faces_and_points, closest_points, flipped_polygons, polygon_fans, polygons_by_degree
+from .quality import (closest_faces_and_points, closest_points, corner_angles, flipped_polygons, polygon_fans,
+                      polygons_by_degree)
 from .seamless import seamless_integration
 from .symmetry import mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle
@@ -26,11 +27,11 @@ _FEATURE_SMOOTHING = 2  # rounds of averaging along detected sharp features (roc
 _FEATURE_WEIGHT = 1.0  # soft alignment to detected sharp features, against the field's smoothness
 _CANCEL = 0.5  # grid spacings
 _FIRM = 1e3  # alignment weight that stands for "exactly" among soft ones
-_HOLD_NEAR_SHARP = 0.25  # grid spacings: squaring leaves vertices this near sharp edges alone
+_HOLD_NEAR_SHARP = 0.1  # grid spacings: squaring leaves vertices this near sharp edges alone
 _TIP_DEFECT = 0.5  # radians of angle defect within a grid spacing that make a tip squaring keeps
-_SMOOTH_REACH = 1.0  # grid spacings from creases within which the later squaring rounds hold vertices
-_SMOOTH_DEFECT = 0.1  # radians of angle defect within a grid spacing that the later rounds keep
-_SMOOTH_ROUNDS = 8  # later squaring rounds, away from creases and curved spots
+_SMOOTH_REACH = 0.5  # grid spacings from creases within which the later squaring rounds hold vertices
+_SMOOTH_DEFECT = 0.4  # radians of angle defect within a grid spacing that the later rounds keep
+_SMOOTH_ROUNDS = 16  # later squaring rounds, away from creases and curved spots, whole steps
 _SNAP_DEFECT = 1.0  # radians: input vertices this sharp keep an output vertex on them
 _SNAP_REACH = 0.75  # grid spacings an output vertex may move to reach a tip
 # Creases this sharp (knife edges) keep output vertices on them. A vertex moved onto a
@@ -222,7 +223,12 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
     """(n, 3) float64 vertices moved towards right-angled quads: every quad corner aims at
     the nearest point, in the quad's plane, of the circle over the diagonal between its
     neighbours (where its angle is right, Thales), each vertex goes ``step`` of the way to
-    the mean of its corners' aims and back onto the input surface, ``rounds`` times.
+    the mean of its corners' aims and back onto the input surface, ``rounds`` times, and
+    keeps the move if it brings the corners of its quads closer to right angles (the sum
+    of their deviations; all vertices move at once, so this is a rule, not a guarantee).
+    Moves that would not are left out, so that rounds do not undo what earlier ones did
+    (at 3,000 faces, 16 whole steps: the UV sphere 4.0 -> 3.0 degrees mean deviation, the
+    knight 8.9 -> 8.4; without the rule the knight gets worse after 16 half steps).
     ``held`` (n,) bool vertices stay."""
     by_degree = {corners.shape[1]: corners for _, corners in polygons_by_degree(faces)}
     quads = by_degree.get(4, np.zeros((0, 4), dtype=np.int64))
@@ -246,8 +252,21 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
             aims[:, i] = np.where(length > 0, middle + out * radius / np.maximum(length, 1e-300), P[:, i])
         aim = np.stack([np.bincount(quads.ravel(), aims[..., x].ravel(), minlength=len(V)) for x in range(3)], axis=1)
         target = aim[moving] / count[moving, None]
-        V[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]))
+        moved = V.copy()
+        moved[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]))
+        better = moving & _squarer(V, moved, quads)
+        V[better] = moved[better]
     return V
+
+
+def _squarer(before, after, quads):
+    """(n,) bool vertices (before and after (n, 3) float64) whose quads ((q, 4) int64)
+    have their corners closer to right angles after than before, in sum."""
+    def deviations(P):
+        return np.abs(corner_angles(P) - np.pi / 2).sum(axis=1)
+
+    gain = deviations(before[quads]) - deviations(after[quads])
+    return np.bincount(quads.ravel(), np.repeat(gain, 4), minlength=len(before)) > 0
 
 
 def _held_vertices(mesh, V, on_boundary, sharp, reach, tip_reach, tip_defect):
@@ -586,10 +605,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         with them kept as soft constraints (:func:`unit_power_field`): where they
         disagree its magnitude no longer fades, so its cones spread out instead of
         gathering there. On organic shapes the quads come closer to squares (at 3,000
-        faces, mean angle deviation: Suzanne-63k 7.0 -> 4.5 degrees, Suzanne-15.7k
-        5.7 -> 4.2, the knight 8.9 -> 7.7); on CAD parts and along boundaries, where the
-        cones belong at the corners, it can do worse (vase 2.0 -> 2.4), and rounding the
-        spread cones takes more solves (Suzanne-63k: about 1.6 s more). The fields as
+        faces, mean angle deviation: Suzanne-63k 6.3 -> 4.1 degrees, Suzanne-15.7k
+        4.9 -> 3.6, the knight 8.4 -> 7.3); on CAD parts and along boundaries, where the
+        cones belong at the corners, it can do worse (vase 1.9 -> 2.2), and relaxing and
+        rounding the spread cones take longer (Suzanne-63k: about 1.3 s more). The fields as
         designed remain the fallbacks. Fields on meshes without features are relaxed
         always.
     progress : callable(fraction, text), optional
@@ -665,7 +684,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     irregular = (np.bincount(edges.ravel(), minlength=len(V)) != 4) & ~on_boundary
     held |= irregular
     held[edges[irregular[edges[:, 0]], 1]] = held[edges[irregular[edges[:, 1]], 0]] = True
-    V = _square_up(mesh, V, polygons.faces, held, rounds=_SMOOTH_ROUNDS)
+    V = _square_up(mesh, V, polygons.faces, held, rounds=_SMOOTH_ROUNDS, step=1.0)
     V = _unbend(mesh, V, polygons.faces, edges, on_boundary)
     if fit_surface:
         kept = _on_tips(mesh, V)  # and the vertices on keen creases

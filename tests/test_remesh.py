@@ -59,6 +59,7 @@ def test_pure_quad_remesh_of_the_decimated_knight():
         snapped[np.argmin(distance[tip])] = tips[tip]
         assert core.quality.flipped_polygons(snapped, result.faces, mesh).any()
     assert quality.irregular_vertices < 136  # QuadriFlow's, same target
+    assert quality.mean_angle_deviation < 8.62  # Instant Meshes' (pure quads), same target
 
 
 @pytest.mark.parametrize("name", ["bumpy.off", "decimated-knight.off", "rocker-arm1250.off", "spherers.obj",
@@ -129,7 +130,7 @@ def test_relaxing_the_field_spreads_the_knights_cones_and_squares_its_quads():
     """The knight's soft features disagree at its corners, where the designed field fades
     and gathers cones (121 irregular vertices at 3,000 faces); relaxed towards unit length
     with the features kept, fewer cones remain and the quads come closer to squares
-    (mean angle deviation 8.9 -> 7.7 degrees)."""
+    (mean angle deviation 8.4 -> 7.3 degrees)."""
     mesh = load_mesh("decimated-knight.off")
     measured = []
     for relax in (False, True):
@@ -472,15 +473,19 @@ def test_open_meshes_remesh_to_pure_quads_with_the_boundary_on_isolines(name, ta
 def test_smooth_parts_are_squared_longer(monkeypatch):
     """Away from creases and curved spots squaring goes on for more rounds: on spherers
     (smooth, no creases) the corners come closer to right angles, and the quads stray no
-    further from the surface."""
+    further from the surface. Moves that would not square a vertex's quads are left out,
+    so that squaring longer still does not undo it (without that rule, 32 rounds: 2.40
+    degrees mean deviation against 2.10 after the 16 rounds)."""
     mesh = load_mesh("spherers.obj")
-    longer = core.quad_remesh(mesh, 3000)
-    monkeypatch.setattr(core.remesh, "_SMOOTH_ROUNDS", 0)
-    shorter = core.quad_remesh(mesh, 3000)
-    longer_q, shorter_q = (core.mesh_quality(r.V, r.faces, mesh, samples=20_000) for r in (longer, shorter))
-    assert longer_q.mean_angle_deviation < 0.95 * shorter_q.mean_angle_deviation
-    assert longer_q.hausdorff_symmetric < 1.05 * shorter_q.hausdorff_symmetric
-    assert longer_q.flipped_faces == 0
+    results = {}
+    for rounds in (0, 16, 32):
+        monkeypatch.setattr(core.remesh, "_SMOOTH_ROUNDS", rounds)
+        result = core.quad_remesh(mesh, 3000)
+        results[rounds] = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
+    assert results[16].mean_angle_deviation < 0.8 * results[0].mean_angle_deviation
+    assert results[32].mean_angle_deviation <= results[16].mean_angle_deviation
+    assert results[16].hausdorff_symmetric < 1.05 * results[0].hausdorff_symmetric
+    assert results[16].flipped_faces == results[32].flipped_faces == 0
 
 
 def test_squaring_straightens_corners_and_keeps_vertices_on_the_surface():
