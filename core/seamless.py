@@ -130,10 +130,12 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         Variables a, b and a sign s: a - b must keep the sign s (a singular value on the
         inner side of a boundary isoline); a choice that puts it on or across counts as
         a contradiction too.
-    relax : callable(variable) -> (SeamLattice or None, (k,) int64), optional
-        With a lattice: the lattice without the integrality of the vertex of a variable
-        that cannot be fixed in an earlier stage (None if it cannot be built), and every
-        variable of that vertex.
+    relax : callable(variable) -> ((k,) int64, bool, callable() -> SeamLattice or None), optional
+        With a lattice, for a variable that cannot be fixed in an earlier stage: every
+        variable of its vertex, whether that vertex was held on the grid (its
+        integrality is then given up), and a builder of the lattice without it (None if
+        it cannot be built). A vertex that was not (on a boundary isoline only) keeps the
+        lattice as it is, unless some of its variables had been fixed.
 
     With a lattice, a choice that the guards refuse already through the values the lattice
     then determines is refused without a solve (on Suzanne-63k with Even Out Cones, 18 of
@@ -268,13 +270,15 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
             if lattice is not None and relax is not None and not last:
                 # leave this singular vertex off the grid: its values become real, so the
                 # lattice no longer forces them onto the grid (and onto another cone)
-                lattice, released = relax(c)
+                released, on_the_grid, build = relax(c)
                 keep = ~np.isin(fixed_cols, released)
-                fixed_cols[:] = np.asarray(fixed_cols, dtype=np.int64)[keep].tolist()
-                fixed_vals[:] = np.asarray(fixed_vals)[keep].tolist()
-                if lattice is not None:  # else rounding goes on as without a lattice
-                    for fc, fv in zip(fixed_cols, fixed_vals):
-                        lattice.fix(fc, fv)
+                if on_the_grid or not keep.all():
+                    fixed_cols[:] = np.asarray(fixed_cols, dtype=np.int64)[keep].tolist()
+                    fixed_vals[:] = np.asarray(fixed_vals)[keep].tolist()
+                    lattice = build()
+                    if lattice is not None:  # else rounding goes on as without a lattice
+                        for fc, fv in zip(fixed_cols, fixed_vals):
+                            lattice.fix(fc, fv)
                 gone = np.isin(candidates, released)
                 skip |= gone
                 unroundable.extend(candidates[gone].tolist())
@@ -550,9 +554,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         def relax(variable):
             nonlocal on_grid
             p = cut.to_original[variable // n]
+            was_on_grid = bool(np.isin(p, on_grid))
             on_grid = on_grid[on_grid != p]
             copies = np.flatnonzero(cut.to_original == p)
-            return lattice_for(on_grid), (copies[:, None] * n + np.arange(n)).ravel()
+            return (copies[:, None] * n + np.arange(n)).ravel(), was_on_grid, lambda: lattice_for(on_grid)
 
         x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice,
                                                           relax, pinned, sides)

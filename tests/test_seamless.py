@@ -316,6 +316,36 @@ def test_rounding_keeps_nearby_singularities_on_different_grid_points():
     assert np.abs(apart[:2] - apart[2:]).max() > 0.5
 
 
+def test_a_vertex_released_from_a_boundary_isoline_alone_keeps_the_lattice():
+    # a singular value a that must stay below a boundary value b, tied to it by the
+    # lattice (a == b): neither can be rounded, so both are released. A vertex held on
+    # the grid gives up its integrality, and the lattice is built again without it; one
+    # that was only on a boundary isoline leaves the lattice as it was (rebuilding it,
+    # 66 ms a time on Suzanne, had taken 22 of 42 s at 1,000 faces)
+    from core.linear_solvers import ConstrainedSolver
+    from core.seam_lattice import SeamLattice
+    from core.seamless import _round_to_integers
+
+    system = ConstrainedSolver(sp.identity(2, format="csr"), sp.csr_matrix((0, 2)), np.array([0.4, 0.5]),
+                               np.zeros(0), 1e-12)
+    sides = (np.array([0]), np.array([1]), np.array([-1.0]))
+    for on_the_grid in (False, True):
+        built = []
+
+        def relax(variable):
+            def build():
+                built.append(variable)
+                return SeamLattice([0, 1], [[1], [1]])
+            return np.array([variable]), on_the_grid, build
+
+        x, _, left, fixed = _round_to_integers(system, system.solve(), [np.arange(2), np.zeros(0, np.int64)],
+                                               "batch", lattice=SeamLattice([0, 1], [[1], [1]]), relax=relax,
+                                               sides=sides)
+        assert sorted(left) == [0, 1] and not fixed
+        assert x[0] < x[1]
+        assert built == ([0, 1] if on_the_grid else [])
+
+
 def test_rounding_keeps_a_triangle_of_singular_corners_from_collapsing():
     # three corners (u, v) that all round onto the line v = 0
     from core.linear_solvers import ConstrainedSolver
