@@ -101,7 +101,7 @@ def _unimodular_integer(Q):
     Qi = np.rint(Q)
     if np.abs(Q - Qi).max(initial=0) > 1e-12:
         return None
-    if len(Q) and not np.allclose(np.abs(np.linalg.det(Qi)), 1.0):
+    if len(Q) and not np.allclose(np.abs(np.linalg.det(np.unique(Qi, axis=0))), 1.0):
         return None
     return Qi.astype(np.int64)
 
@@ -112,7 +112,10 @@ def _seam_relations(n, vertex, wf, wg, edge, Q_edge):
     Q = _unimodular_integer(np.asarray(Q_edge))
     if Q is None:
         return None
-    Qinv = np.rint(np.linalg.inv(Q)).astype(np.int64) if len(Q) else Q
+    Qinv = Q
+    if len(Q):  # a handful of distinct matrices (the rotations), each inverted once
+        distinct, which = np.unique(Q, axis=0, return_inverse=True)
+        Qinv = np.rint(np.linalg.inv(distinct)).astype(np.int64)[which.ravel()]
     try:
         return _vertex_relations(n, vertex, wf, wg, edge, Q, Qinv)
     except _NotIntegral:
