@@ -32,6 +32,7 @@ _TIP_DEFECT = 0.5  # radians of angle defect within a grid spacing that make a t
 _SMOOTH_REACH = 0.5  # grid spacings from creases within which the later squaring rounds hold vertices
 _SMOOTH_DEFECT = 0.4  # radians of angle defect within a grid spacing that the later rounds keep
 _SMOOTH_ROUNDS = 16  # later squaring rounds, away from creases and curved spots, whole steps
+_PROJECT_EVERY = 4  # squaring rounds per projection onto the input surface (moves between go along its tangent plane)
 _SNAP_DEFECT = 1.0  # radians: input vertices this sharp keep an output vertex on them
 _SNAP_REACH = 0.75  # grid spacings an output vertex may move to reach a tip
 # Creases this sharp (knife edges) keep output vertices on them. A vertex moved onto a
@@ -223,13 +224,15 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
     """(n, 3) float64 vertices moved towards right-angled quads: every quad corner aims at
     the nearest point, in the quad's plane, of the circle over the diagonal between its
     neighbours (where its angle is right, Thales), each vertex goes ``step`` of the way to
-    the mean of its corners' aims and back onto the input surface, ``rounds`` times, and
-    keeps the move if it brings the corners of its quads closer to right angles (the sum
-    of their deviations; all vertices move at once, so this is a rule, not a guarantee).
-    Moves that would not are left out, so that rounds do not undo what earlier ones did
-    (at 3,000 faces, 16 whole steps: the UV sphere 4.0 -> 3.0 degrees mean deviation, the
-    knight 8.9 -> 8.4; without the rule the knight gets worse after 16 half steps).
-    ``held`` (n,) bool vertices stay."""
+    the mean of its corners' aims, ``rounds`` times, and keeps the move if it brings the
+    corners of its quads closer to right angles (the sum of their deviations; all
+    vertices move at once, so this is a rule, not a guarantee). Moves that would not are
+    left out, so that rounds do not undo what earlier ones did (at 3,000 faces, 16 whole
+    steps: the UV sphere 4.0 -> 3.0 degrees mean deviation, the knight 8.9 -> 8.4;
+    without the rule the knight gets worse after 16 half steps). The vertices go back
+    onto the input surface every ``_PROJECT_EVERY`` rounds and in the last, and along its
+    tangent plane beneath them in between (half the time on Suzanne-63k, the same
+    quads). ``held`` (n,) bool vertices stay."""
     by_degree = {corners.shape[1]: corners for _, corners in polygons_by_degree(faces)}
     quads = by_degree.get(4, np.zeros((0, 4), dtype=np.int64))
     V = np.array(V, dtype=np.float64)
@@ -237,7 +240,8 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
         return V
     count = np.bincount(quads.ravel(), minlength=len(V))
     moving = (count > 0) & ~held
-    for _ in range(rounds):
+    tangent = np.zeros_like(V)  # the input's normal beneath every vertex, for moves along it
+    for r in range(rounds):
         P = V[quads]
         normal = np.cross(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1])
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
@@ -251,9 +255,14 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
             radius = np.linalg.norm(c - a, axis=1, keepdims=True) / 2
             aims[:, i] = np.where(length > 0, middle + out * radius / np.maximum(length, 1e-300), P[:, i])
         aim = np.stack([np.bincount(quads.ravel(), aims[..., x].ravel(), minlength=len(V)) for x in range(3)], axis=1)
-        target = aim[moving] / count[moving, None]
+        shift = step * (aim[moving] / count[moving, None] - V[moving])
         moved = V.copy()
-        moved[moving] = closest_points(mesh, V[moving] + step * (target - V[moving]))
+        if r % _PROJECT_EVERY == 0 or r == rounds - 1:
+            face, moved[moving] = closest_faces_and_points(mesh, V[moving] + shift)
+            tangent[moving] = mesh.face_normals[face]
+        else:  # along the input's tangent plane: off it by the square of the (short) move
+            n = tangent[moving]
+            moved[moving] = V[moving] + shift - np.einsum("ij,ij->i", shift, n)[:, None] * n
         better = moving & _squarer(V, moved, quads)
         V[better] = moved[better]
     return V
