@@ -230,7 +230,7 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
     left out, so that rounds do not undo what earlier ones did (at 3,000 faces, 16 whole
     steps: the UV sphere 4.0 -> 3.0 degrees mean deviation, the knight 8.9 -> 8.4;
     without the rule the knight gets worse after 16 half steps). The vertices go back
-    onto the input surface every ``_PROJECT_EVERY`` rounds and in the last, and along its
+    onto the input surface every ``_PROJECT_EVERY`` rounds and at the end, and along its
     tangent plane beneath them in between (half the time on Suzanne-63k, the same
     quads). ``held`` (n,) bool vertices stay."""
     by_degree = {corners.shape[1]: corners for _, corners in polygons_by_degree(faces)}
@@ -257,7 +257,7 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
         aim = np.stack([np.bincount(quads.ravel(), aims[..., x].ravel(), minlength=len(V)) for x in range(3)], axis=1)
         shift = step * (aim[moving] / count[moving, None] - V[moving])
         moved = V.copy()
-        if r % _PROJECT_EVERY == 0 or r == rounds - 1:
+        if r % _PROJECT_EVERY == 0:
             face, moved[moving] = closest_faces_and_points(mesh, V[moving] + shift)
             tangent[moving] = mesh.face_normals[face]
         else:  # along the input's tangent plane: off it by the square of the (short) move
@@ -265,6 +265,7 @@ def _square_up(mesh, V, faces, held, rounds=4, step=0.5):
             moved[moving] = V[moving] + shift - np.einsum("ij,ij->i", shift, n)[:, None] * n
         better = moving & _squarer(V, moved, quads)
         V[better] = moved[better]
+    V[moving] = closest_points(mesh, V[moving])  # the moves along tangent planes, back onto the surface
     return V
 
 
