@@ -122,7 +122,7 @@ def cut_graph(mesh, singular_vertices, keep_edges=None):
     cost = length * (1.0 + 1e-7 * position_hash(mesh, 0.5 * (mesh.V[EV[:, 0]] + mesh.V[EV[:, 1]])))
     keep = np.zeros(nE, dtype=bool) if keep_edges is None else np.asarray(keep_edges, dtype=bool)
     if np.any(keep):
-        cost = length + keep * length.sum()  # crossed only where nothing else reaches
+        cost = cost + keep * length.sum()  # crossed only where nothing else reaches
 
     terminal = np.zeros(nV, dtype=bool)
     terminal[singular_vertices] = True

@@ -175,6 +175,35 @@ def test_the_cut_between_two_singularities_is_their_shortest_path_whatever_the_n
     assert {tuple(sorted(relabel[list(e)])) for e in key(other, again.cut_edges)} == key(mesh, cut.cut_edges)
 
 
+def test_a_cut_that_keeps_the_quads_whole_does_not_depend_on_the_numbering():
+    # a grid of unit squares, each two triangles whose diagonal the cut avoids (as for
+    # polygon groups): many paths between the singularities and to the boundary are
+    # equally short, and the same one must be taken however the mesh is numbered
+    n = 10
+    x, y = np.meshgrid(np.arange(n + 1.0), np.arange(n + 1.0), indexing="ij")
+    V = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], 1)
+    corner = np.arange(n + 1) * (n + 1)
+    a = (corner[:n, None] + np.arange(n)).ravel()
+    F = np.r_[np.c_[a, a + n + 1, a + n + 2], np.c_[a, a + n + 2, a + 1]]
+    singular = np.array([3 * (n + 1) + 3, 6 * (n + 1) + 7])
+
+    def cut_edges(V, F, singular):
+        mesh = core.TriMesh(V, F)
+        diagonal = np.linalg.norm(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], axis=1) > 1.2
+        cut = core.cut_mesh_with_singularities(mesh, singular, keep_edges=diagonal)
+        assert not np.any(cut.cut_edges & diagonal)
+        return {tuple(sorted(map(tuple, mesh.V[e].tolist()))) for e in mesh.EV[cut.cut_edges]}
+
+    given = cut_edges(V, F, singular)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        relabel = rng.permutation(len(V))
+        new_of_old = np.argsort(relabel)
+        G = new_of_old[F[rng.permutation(len(F))]]
+        G = np.take_along_axis(G, (np.arange(3) + rng.integers(0, 3, len(G))[:, None]) % 3, axis=1)
+        assert cut_edges(V[relabel], G, new_of_old[singular]) == given
+
+
 def test_cut_without_singularities_still_gives_a_disc():
     mesh = load_mesh("spherers.obj")
     cut = core.cut_mesh_with_singularities(mesh, [])
