@@ -133,9 +133,9 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
     relax : callable(variable) -> ((k,) int64, bool, callable() -> SeamLattice or None), optional
         With a lattice, for a variable that cannot be fixed in an earlier stage: every
         variable of its vertex, whether that vertex was held on the grid (its
-        integrality is then given up), and a builder of the lattice without it (None if
-        it cannot be built). A vertex that was not (on a boundary isoline only) keeps the
-        lattice as it is, unless some of its variables had been fixed.
+        integrality is then given up), and a builder of the lattice without it (which
+        gives None if it cannot be built). A vertex that was not (on a boundary isoline
+        only) keeps the lattice as it is, unless some of its variables had been fixed.
 
     With a lattice, a choice that the guards refuse already through the values the lattice
     then determines is refused without a solve (on Suzanne-63k with Even Out Cones, 18 of
