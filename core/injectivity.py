@@ -154,27 +154,6 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
 
     reference = np.median(np.abs(jacobian_determinants(gx, gy, x[var])))
 
-    def local_checks(faces):
-        """:func:`not_injective` for the given faces only, on the faces that share a vertex
-        with them: (y -> (k,) bool not injective, y -> (k,) bool within a ring of a branch
-        point)."""
-        chosen = np.zeros(nF, dtype=bool)
-        chosen[faces] = True
-        near = np.flatnonzero(_grow(F, chosen, 1, n_vertices))
-        at = np.searchsorted(near, faces)
-        F_near = F[near]
-        local_winding = None if winding is None else (winding[0][near], winding[1])
-
-        def bad(y):
-            return not_injective(gx[near], gy[near], y[var[near]], local_winding, reference)[at]
-
-        def wrapping(y):
-            touched = np.zeros(n_vertices, dtype=bool)
-            touched[F_near[_around_branch_points(y[var[near]], local_winding)].ravel()] = True
-            return touched[F_near].any(axis=1)[at]
-
-        return bad, wrapping
-
     def run(x, ignored):
         """Untangle every folded face but the ignored ones; returns x and the faces left."""
         flipped = not_injective(gx, gy, x[var], winding)
@@ -194,7 +173,7 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
             free &= movable
             faces = np.flatnonzero(region & ~ignored)
             trial = _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, margin, max_iterations,
-                                  *local_checks(faces))
+                                  *_region_checks(gx, gy, var, surface, winding, reference, faces))
             left = not_injective(gx, gy, trial[var], winding)
             if (left & ~ignored).sum() < (flipped & ~ignored).sum():
                 x, flipped = trial, left
@@ -214,6 +193,42 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
         if left.sum() <= flipped.sum():
             untangled, flipped = second, left
     return untangled, flipped
+
+
+def _region_checks(gx, gy, var, surface, winding, reference, faces):
+    """:func:`not_injective` for the chosen faces ((k,) int64) alone: (y -> (k,) bool not
+    injective, y -> (k,) bool within a ring of a branch point). They are computed on the
+    faces within two vertex rings of the chosen ones, by the vertices of the uncut
+    surface, so that every fan they look at is whole (also across the cut).
+
+    var : (nF, 3, 2) int64 the map variables of every corner; surface : (nF, 3) int64 the
+    vertex of every corner on the uncut surface; winding, reference as for
+    :func:`not_injective`.
+    """
+    n_vertices = surface.max() + 1
+    chosen = np.zeros(len(surface), dtype=bool)
+    chosen[faces] = True
+    ring = _grow(surface, chosen, 1, n_vertices)
+    near = np.flatnonzero(_grow(surface, ring, 1, n_vertices))
+    whole = np.zeros(n_vertices, dtype=bool)  # vertices whose fans lie within ``near``
+    whole[surface[ring].ravel()] = True
+    surface_near, corners = surface[near], surface[faces]
+
+    def branch_points(y):
+        if winding is None:
+            return np.zeros(n_vertices, dtype=bool)
+        return branch_vertices(surface_near, y[var[near]], winding[1]) & whole
+
+    def bad(y):
+        det = jacobian_determinants(gx[faces], gy[faces], y[var[faces]])
+        return (det <= 1e-8 * reference) | branch_points(y)[corners].any(axis=1)
+
+    def wrapping(y):
+        touched = np.zeros(n_vertices, dtype=bool)
+        touched[surface_near[branch_points(y)[surface_near].any(axis=1)].ravel()] = True
+        return touched[corners].any(axis=1)
+
+    return bad, wrapping
 
 
 def _null_space_projector(C):

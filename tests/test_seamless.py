@@ -291,6 +291,38 @@ def test_injectivity_reports_the_folds_it_cannot_remove(monkeypatch):
     assert seam_residuals(untangled, field)[0] < 1e-9
 
 
+def test_the_untangling_region_checks_whole_fans_across_the_cut():
+    # a fold-free map: the checks on a region along the cut must agree with the whole
+    # mesh's, so they must see the fans of the cut vertices on both sides of the cut
+    from core.injectivity import _region_checks, face_gradients, not_injective
+
+    bundle = core.FaceTangentBundle(load_mesh("torus.obj"))
+    field = core.principal_matching(core.power_field(bundle, 4).to_raw())
+    mesh = bundle.mesh
+    res = core.seamless_integration(field, scale=12 / mesh.bounding_box_diagonal)
+    assert count_folded(res) == 0
+    cut = res.cut
+    gx, gy = face_gradients(bundle.gradient_matrix(cut.F, len(cut.V)), cut.F)
+    n = res.functions.shape[1]
+    var = cut.F[:, :, None] * n + np.arange(2)
+    x = res.functions.ravel()
+    expected = np.full(mesh.n_vertices, 2 * np.pi)
+    expected[field.sing_local_cycles] = 2 * np.pi * (1 - field.sing_indices / field.N)
+    winding = (mesh.F, expected)
+    assert not not_injective(gx, gy, x[var], winding).any()
+    along_cut = np.flatnonzero(np.isin(mesh.F, mesh.EV[res.cut_edges]).any(axis=1))
+    reference = np.median(np.abs(core.injectivity.jacobian_determinants(gx, gy, x[var])))
+    bad, wrapping = _region_checks(gx, gy, var, mesh.F, winding, reference, along_cut)
+    assert not bad(x).any() and not wrapping(x).any()
+    # and on a map that folds they find what the whole mesh's check finds
+    folding = core.seamless_integration(field, scale=4 / mesh.bounding_box_diagonal)
+    assert np.array_equal(folding.cut.F, cut.F)
+    y = folding.functions.ravel()
+    every = not_injective(gx, gy, y[var], winding, reference)
+    assert every[along_cut].any()
+    assert np.array_equal(bad(y), every[along_cut])
+
+
 def test_injectivity_needs_a_two_dimensional_map():
     tb = core.FaceTangentBundle(load_mesh("vase.off"))
     field = core.principal_matching(core.power_field(tb, 2).to_raw())
