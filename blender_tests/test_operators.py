@@ -613,13 +613,15 @@ def _uv_folds(me):
 def test_parameterization_without_fold_overs(core):
     ob = _make("torus", core)
     assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
-    folds = []
     # measured on this torus (its quads kept whole): the plain map folds over 3 triangles
-    # at spacing 5 (none at 4, 2 at 3)
-    for injective in (False, True):
-        assert run(bpy.ops.directional.parameterize, ob, spacing=5.0, injective=injective) == {'FINISHED'}
-        folds.append(_uv_folds(ob.data))
-    assert folds[0] > 0 and folds[1] == 0, folds
+    # at spacing 5 and 6 at spacing 6 (none at 4, 2 at 3); at spacing 6 the batch
+    # rounding's integers leave 2 folds, those rounded one at a time none
+    for spacing in (5.0, 6.0):
+        folds = []
+        for injective in (False, True):
+            assert run(bpy.ops.directional.parameterize, ob, spacing=spacing, injective=injective) == {'FINISHED'}
+            folds.append(_uv_folds(ob.data))
+        assert folds[0] > 0 and folds[1] == 0, (spacing, folds)
 
 
 def test_boundary_on_grid_lines(core):

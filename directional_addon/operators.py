@@ -578,15 +578,28 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             options = dict(scale=scale, integral=integral, groups=groups, lengths=lengths, injective=injective,
                            boundary_isolines=boundary_isolines, progress=lambda fraction, text: progress(0.5 + 0.3 * fraction,
                                                                     "removing fold-overs: " + text))
-            try:
+
+            def integrate(round_singularities):
                 result = core.seamless_integration(field, round_singularities=round_singularities, **options)
+                if injective and integral and result.flipped:
+                    # rounding is discrete: rounded one at a time, the integers often leave
+                    # no fold where the batch's did (the Blender torus at spacing 6)
+                    progress(0.5, "rounding again, one value at a time")
+                    again = core.seamless_integration(field, round_singularities=round_singularities,
+                                                      rounding="greedy", **options)
+                    if again.flipped < result.flipped:
+                        return again
+                return result
+
+            try:
+                result = integrate(round_singularities)
                 off_grid = result.unrounded_singularities
             except core.FieldError:
                 if not round_singularities:
                     raise
                 # rounding the singular values can still fail (a reduction without a seam
                 # lattice, or coefficients too large for one): keep the integer jumps only
-                result = core.seamless_integration(field, round_singularities=False, **options)
+                result = integrate(False)
                 singular = np.isin(result.cut.to_original, core.principal_matching(field).sing_local_cycles)
                 values = result.functions[singular]
                 off = np.abs(values - np.rint(values)).max(axis=1, initial=0) > 1e-6
