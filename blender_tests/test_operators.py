@@ -613,15 +613,28 @@ def _uv_folds(me):
 def test_parameterization_without_fold_overs(core):
     ob = _make("torus", core)
     assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
-    # measured on this torus (its quads kept whole): the plain map folds over 3 triangles
-    # at spacing 5 and 6 at spacing 6 (none at 4, 2 at 3); at spacing 6 the batch
-    # rounding's integers leave 2 folds, those rounded one at a time none
-    for spacing in (5.0, 6.0):
+    # measured on this torus (its quads kept whole): the plain map folds over 2, 3 and 6
+    # triangles at spacings 3, 5 and 6 (none at 4); at 3 and 6 the first rounding's
+    # integers leave 1 and 2 folds that no untangling removes, and the translations next
+    # to them are rounded again
+    for spacing in (3.0, 5.0, 6.0):
         folds = []
         for injective in (False, True):
             assert run(bpy.ops.directional.parameterize, ob, spacing=spacing, injective=injective) == {'FINISHED'}
             folds.append(_uv_folds(ob.data))
         assert folds[0] > 0 and folds[1] == 0, (spacing, folds)
+
+
+def test_folds_left_after_the_batch_rounding_are_rounded_one_value_at_a_time(core):
+    # torus.obj at spacing 8: the plain map folds over 7 triangles; the batch rounding's
+    # integers leave one fold even when rounded again next to it, greedy rounding none
+    pm = core.read_mesh(os.path.join(DATA, "torus.obj"))
+    ob = mesh_object("torus.obj", pm.V, pm.faces)
+    assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
+    assert run(bpy.ops.directional.parameterize, ob, spacing=8.0, injective=False) == {'FINISHED'}
+    assert _uv_folds(ob.data) > 0
+    assert run(bpy.ops.directional.parameterize, ob, spacing=8.0, injective=True) == {'FINISHED'}
+    assert _uv_folds(ob.data) == 0
 
 
 def test_boundary_on_grid_lines(core):

@@ -397,7 +397,10 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     Where batch rounding leaves cones or boundary vertices off the grid, or folds, the
     cones are rounded again one at a time (greedy, slower) and the better result kept:
     rounding is discrete, and another order often succeeds where one fails (Suzanne-63k
-    with its triangles in a random order: folds and quad-dominant, pure with greedy)."""
+    with its triangles in a random order: folds and quad-dominant, pure with greedy).
+    Rounding again next to folds (``reround``) stays off: on the knight at 1,000 faces it
+    removed the one fold left but made the fallbacks 60% slower, and on Suzanne once from
+    loop triangles it took twice as long for the same mesh."""
     def faults(integration):
         return (integration.unrounded_singularities + integration.unrounded_boundary, integration.flipped)
 
@@ -405,7 +408,7 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
         try:
             return seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
                                         rounding=rounding, density=density, injective=injective,
-                                        boundary_isolines=on_isolines, progress=progress)
+                                        boundary_isolines=on_isolines, reround=False, progress=progress)
         except DirectionalError:
             return None
 

@@ -31,6 +31,8 @@ _STIFF_RADIUS = 0.5  # grid spacings around a cone whose fan turns wrongly after
 _STIFFNESS = 100.0  # their weight in the fitting energy, against 1 elsewhere
 _LOCAL_RADIUS = 6.0  # grid spacings around them within which the map is then solved again
 _FORESEE_COLLISIONS = True  # refuse choices the seam lattice shows to collide without solving
+_REROUNDED_FOLDS = 8  # faces left folded up to which the translations next to them are rounded again
+_REROUNDINGS = 8  # second roundings tried at most
 
 
 def sign_symmetry(N):
@@ -102,7 +104,8 @@ def _cyclic_shift(N, m):
     return P
 
 
-def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None, sides=None):
+def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None, sides=None,
+                       first=()):
     """Fix variables to integers, stage by stage, re-solving after every choice.
 
     stages : list of (k,) int64 candidate variable ids. Candidates nearest an admissible
@@ -136,6 +139,10 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         integrality is then given up), and a builder of the lattice without it (which
         gives None if it cannot be built). A vertex that was not (on a boundary isoline
         only) keeps the lattice as it is, unless some of its variables had been fixed.
+    first : sequence of (variable, integer value), optional
+        Choices made together before the stages, in one solve; one that the choices before
+        it determine or make inadmissible is left out. Should the guards or the solve
+        refuse them, the first alone is tried.
 
     With a lattice, a choice that the guards refuse already through the values the lattice
     then determines is refused without a solve (on Suzanne-63k with Even Out Cones, 18 of
@@ -194,6 +201,10 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
         new_cols, new_vals = [], []
         for i, c in enumerate(cols):
             v, step = (vals[i], 1) if vals is not None else nearest(c)
+            if vals is not None and lattice is not None:
+                near, steps = lattice.nearest([c], [v])
+                if steps[0] == 0 or abs(near[0] - v) > 1e-9:
+                    continue  # determined, or made inadmissible, by the choices before it
             if step == 0:
                 continue  # determined by the choices before it
             if lattice is not None:
@@ -230,6 +241,10 @@ def _round_to_integers(system, x, stages, rounding, apart=None, lattice=None, re
             out[~skip] = np.where(steps == 0, 0.0, np.abs(x[live] - near))
         return out
 
+    if len(first):
+        cols, vals = [int(c) for c, _ in first], [float(v) for _, v in first]
+        if not try_fix(cols, vals) and len(cols) > 1:
+            try_fix(cols[:1], vals[:1])
     unroundable = []
     for stage, candidates in enumerate(stages):
         last = stage == len(stages) - 1
@@ -353,7 +368,7 @@ def _solve_for(A, C, b, x, free, reg):
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,
                          rounding="batch", groups=None, lengths=False, density=None, injective=False,
-                         boundary_isolines=False, progress=None):
+                         boundary_isolines=False, reround=True, progress=None):
     """Integrate a face-based N-field into seamless functions on its cut mesh.
 
     Parameters
@@ -389,6 +404,13 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         instead of stretching a fan that is small on a fine mesh.
         ``flipped`` in the result counts the faces where that could not be done (0 on
         success). Needs n >= 2 functions.
+    reround : bool
+        With ``injective`` and ``integral``: where untangling leaves a few faces folded
+        (up to 8), the integers may allow no fold-free map at all; round again with one
+        translation next to the folds at its other neighbouring integer (cheapest first,
+        the choices away from the folds kept), and keep the map with the fewest folds.
+        No new rounding starts once they have taken as many solves as the first one
+        (the Blender torus at spacing 3: 1 fold left without, none with it).
     boundary_isolines : bool
         Put the boundary on integer isolines (with ``integral``): along every boundary
         edge within 30 degrees of the field, the function whose gradient is most nearly
@@ -504,8 +526,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         A_full = sp.bmat([[A, None], [None, sp.csr_matrix((k_cut * n, k_cut * n))]], format="csr")
         return A_full, np.r_[b, np.zeros(k_cut * n)], regularizer(A)
 
-    fit_masses = bundle.masses
-    A_full, b_full, reg = fitting(fit_masses)
+    A_full, b_full, _ = fitting(bundle.masses)
 
     vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
     end_edge = np.r_[np.arange(k_cut), np.arange(k_cut)]  # the cut edge of every seam condition
@@ -529,25 +550,21 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         lattice = lattice_for(on_grid) if integral else None
         system, x = first_solve.result()
     solves = 1
-    unroundable, fixed = [], []
-    held = np.zeros(0, dtype=np.int64)  # rounded values the stiffened solve keeps
+    stages, apart, pinned, sides, relax = [], None, None, None, None
     if integral:
         # Singular values first: (I - Q) f = tau makes them half-integral for some integer
         # translations, so rounding them last could contradict the rounded translations.
-        stages = []
         if round_singularities:
             singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
             singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
         if round_singularities or boundary_vars.size:
             stages.append(np.unique(np.r_[singular_vars, boundary_vars]))
         stages.append(n_f_vars + np.arange(k_cut * n))
-        apart = pinned = None
         if round_singularities:
             apart = _nearby_singular_pairs(cut, matched.sing_local_cycles, 1.5 / scale, n)
             if n >= 2:
                 corners = cut.F[np.isin(cut.to_original[cut.F], matched.sing_local_cycles).all(axis=1)]
                 pinned = corners[:, :, None] * n + np.arange(2)
-        sides = None
         if round_singularities and len(boundary):
             sides = _inner_side(cut, singular_vars, boundary, x, n, 3.0 / scale)
 
@@ -558,16 +575,24 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
             on_grid = on_grid[on_grid != p]
             copies = np.flatnonzero(cut.to_original == p)
             return (copies[:, None] * n + np.arange(n)).ravel(), was_on_grid, lambda: lattice_for(on_grid)
-
-        x, extra, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice,
-                                                          relax, pinned, sides)
-        solves += extra
-        if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
-            raise FieldError("Rounding the translations to integers failed: they contradict each other.")
     if n >= 2:
         gx, gy = face_gradients(G, cut.F)
         winding = (mesh.F, _turning_angles(mesh, cut, matched.sing_local_cycles, matched.sing_indices, N, Q_edge))
-        if integral and round_singularities and injective:
+    solved_x = x
+
+    def integer_map(lattice, first=()):
+        """The map rounded (the choices ``first`` made before all others), solved again
+        stiffer around cones whose fans turn wrongly, and untangled, as asked:
+        (x, solves, variables fixed by the rounding, (nF,) bool faces left not injective)."""
+        x, solves, unroundable, fixed = solved_x, 0, [], []
+        held = np.zeros(0, dtype=np.int64)  # rounded values the stiffened solve keeps
+        A, b, masses = A_full, b_full, bundle.masses
+        if integral:
+            x, solves, unroundable, fixed = _round_to_integers(system, x, stages, rounding, apart, lattice,
+                                                               relax, pinned, sides, first)
+            if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
+                raise FieldError("Rounding the translations to integers failed: they contradict each other.")
+        if n >= 2 and integral and round_singularities and injective:
             values = x[:n_f_vars].reshape(nVc, n)[cut.F][:, :, :2]
             wrong = np.flatnonzero(branch_vertices(winding[0], values, winding[1]))
             wrong = wrong[np.isin(wrong, matched.sing_local_cycles)]
@@ -576,24 +601,51 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                 # little), which then turns by the wrong angle; moving a disc with it
                 # costs more but keeps the fan's shape.
                 distance = cKDTree(mesh.V[wrong]).query(mesh.barycenters)[0]
-                fit_masses = bundle.masses * np.where(distance < _STIFF_RADIUS / scale, _STIFFNESS, 1.0)
-                A_full, b_full, reg = fitting(fit_masses)
+                masses = bundle.masses * np.where(distance < _STIFF_RADIUS / scale, _STIFFNESS, 1.0)
+                A, b, reg = fitting(masses)
                 # every rounded value stays (some were only implied by the others), and
                 # so does everything further than _LOCAL_RADIUS from these cones
                 held = np.unique(np.concatenate(stages))
                 held = held[(np.abs(x[held] - np.rint(x[held])) < 1e-6) & ~np.isin(held, unroundable)]
+                x = x.copy()
                 x[held] = np.rint(x[held])
                 near = distance < _LOCAL_RADIUS / scale
                 outside = np.bincount(cut.F[~near].ravel(), minlength=nVc) > 0
                 inside = np.flatnonzero((np.bincount(cut.F[near].ravel(), minlength=nVc) > 0) & ~outside)
                 free = np.setdiff1d((inside[:, None] * n + np.arange(n)).ravel(), held)
-                x = _solve_for(A_full, base_C, b_full, x, free, reg)
+                x = _solve_for(A, base_C, b, x, free, reg)
                 solves += 1
-    if injective:
-        target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
-        keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, n_f_vars + np.arange(k_cut * n)])
-        x, _ = untangle(A_full, b_full, base_C, x, keep_fixed, cut.F, n, gx, gy, target,
-                        fit_masses, winding, progress=progress)
+        left = np.zeros(nF, dtype=bool)
+        if injective:
+            target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
+            keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, n_f_vars + np.arange(k_cut * n)])
+            x, left = untangle(A, b, base_C, x, keep_fixed, cut.F, n, gx, gy, target, masses, winding,
+                               progress=progress)
+        return x, solves, fixed, left
+
+    first_on_grid = on_grid
+    x, extra, fixed, left = integer_map(lattice)
+    solves += extra
+    if reround and injective and integral and 0 < left.sum() <= _REROUNDED_FOLDS:
+        # The integers can leave no fold-free map at all (a translation rounded by half a
+        # grid spacing next to a cone): round again (see ``reround``); the choices away
+        # from the folds are fixed again in one solve.
+        choices, released = _rerounding_choices(mesh, cut, cut_edges, n, n_f_vars, solved_x, x, left)
+        kept = [(c, float(np.rint(x[c]))) for c in fixed if c not in released]
+        budget = solves + extra
+        for variable, value in choices:
+            if solves >= budget:
+                break
+            on_grid = first_on_grid
+            try:
+                trial = integer_map(lattice_for(on_grid), [(variable, value)] + kept)
+            except FieldError:
+                continue
+            solves += trial[1]
+            if trial[3].sum() < left.sum():
+                x, _, _, left = trial
+                if not left.any():
+                    break
     f = x[:n_f_vars].reshape(nVc, n)
     tau = x[n_f_vars:].reshape(k_cut, n)
     residual = G @ (f @ U.T) - interleaved
@@ -607,6 +659,37 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     flipped = int(not_injective(gx, gy, f[cut.F][:, :, :2], winding).sum()) if n >= 2 else 0
     return SeamlessIntegration(cut, U, f, cut_edges, m.astype(np.int64), tau, bool(integral), energy, solves,
                                unrounded, flipped, unrounded_boundary)
+
+
+def _rerounding_choices(mesh, cut, cut_edges, n, n_f_vars, solved, rounded, folded):
+    """Second choices for the translations next to the folded faces, cheapest first, and
+    the variables to round again with them: ([(variable, value)], at most
+    ``_REROUNDINGS``; set of int).
+
+    Next to them are the vertices of the faces within a ring of the folded ones ((nF,)
+    bool) and the cut edges with an end there. Each of these edges' translations is
+    offered at the integers on either side of its rounded value, at the cost of their
+    distance to its solved value (x of the first solve, ``solved``, against the rounded
+    map's x, ``rounded``; (m,) float64, translation i of cut edge e at
+    ``n_f_vars + e * n + i``); translations tied along a seam have equal solved values,
+    and each is offered once. Rounded again are these translations and the values at
+    these vertices.
+    """
+    near = np.zeros(mesh.n_vertices, dtype=bool)
+    near[mesh.F[folded].ravel()] = True
+    near[mesh.F[near[mesh.F].any(axis=1)].ravel()] = True
+    edges = np.flatnonzero(near[mesh.EV[cut_edges]].any(axis=1))
+    variables = (n_f_vars + edges[:, None] * n + np.arange(n)).ravel()
+    copies = np.flatnonzero(near[cut.to_original])
+    released = set(variables.tolist()) | set((copies[:, None] * n + np.arange(n)).ravel().tolist())
+    choices = {}
+    for c in variables.tolist():
+        for value in np.rint(rounded[c]) + np.array([-1.0, 1.0]):
+            # translations tied along a seam: one function, one solved value, one choice
+            key = (c % n, round(float(solved[c]), 9), float(value))
+            choices.setdefault(key, (abs(value - solved[c]), c, float(value)))
+    ranked = sorted(choices.values())
+    return [(c, value) for _, c, value in ranked[:_REROUNDINGS]], released
 
 
 def _gauge_vertices(mesh, cut, cones):

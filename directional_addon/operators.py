@@ -583,7 +583,7 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                 result = core.seamless_integration(field, round_singularities=round_singularities, **options)
                 if injective and integral and result.flipped:
                     # rounding is discrete: rounded one at a time, the integers often leave
-                    # no fold where the batch's did (the Blender torus at spacing 6)
+                    # no fold where the batch's did (torus.obj at spacing 8)
                     progress(0.5, "rounding again, one value at a time")
                     again = core.seamless_integration(field, round_singularities=round_singularities,
                                                       rounding="greedy", **options)

@@ -282,13 +282,31 @@ def test_injectivity_reports_the_folds_it_cannot_remove(monkeypatch):
             super().__init__(*args, **kwargs)
 
     monkeypatch.setattr(core.injectivity, "ConstrainedSolver", Counted)
-    untangled = core.seamless_integration(field, scale=scale, injective=True)
+    untangled = core.seamless_integration(field, scale=scale, injective=True, reround=False)
     assert 0 < untangled.flipped < plain.flipped
     # where the penalty is at its stiffest and no step helps, the region stops there
     # instead of repeating it to the last iteration (measured: 121 steps instead of 295)
     assert len(steps) < 150
     assert count_folded(untangled) == untangled.flipped
     assert seam_residuals(untangled, field)[0] < 1e-9
+
+
+def test_folds_the_integers_leave_are_rounded_away():
+    # torus.obj's designed field at a grid of 4 mean edges: the rounded translations leave
+    # one fold that no untangling removes; another integer for a translation next to it
+    # leaves none
+    bundle = core.FaceTangentBundle(load_mesh("torus.obj"))
+    field = core.principal_matching(core.power_field(bundle, 4).to_raw())
+    mesh = bundle.mesh
+    mean = np.linalg.norm(mesh.V[mesh.EV[:, 0]] - mesh.V[mesh.EV[:, 1]], axis=1).mean()
+    scale = 1 / (4 * mean)
+    once = core.seamless_integration(field, scale=scale, injective=True, reround=False)
+    again = core.seamless_integration(field, scale=scale, injective=True)
+    assert once.flipped == count_folded(once) == 1
+    assert again.flipped == count_folded(again) == 0
+    assert not np.array_equal(again.translations, once.translations)
+    assert np.abs(again.translations - np.rint(again.translations)).max() < 1e-9
+    assert seam_residuals(again, field)[0] < 1e-9
 
 
 def test_the_untangling_region_checks_whole_fans_across_the_cut():
