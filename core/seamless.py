@@ -580,10 +580,12 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
         winding = (mesh.F, _turning_angles(mesh, cut, matched.sing_local_cycles, matched.sing_indices, N, Q_edge))
     solved_x = x
 
-    def integer_map(lattice, first=()):
+    def integer_map(lattice, first=(), most_folds=None):
         """The map rounded (the choices ``first`` made before all others), solved again
-        stiffer around cones whose fans turn wrongly, and untangled, as asked:
-        (x, solves, variables fixed by the rounding, (nF,) bool faces left not injective)."""
+        stiffer around cones whose fans turn wrongly, and untangled, as asked (unless it
+        folds over more than ``most_folds`` faces before): (x, solves, variables fixed by
+        the rounding, (nF,) bool faces left not injective, faces not injective before
+        untangling)."""
         x, solves, unroundable, fixed = solved_x, 0, [], []
         held = np.zeros(0, dtype=np.int64)  # rounded values the stiffened solve keeps
         A, b, masses = A_full, b_full, bundle.masses
@@ -617,14 +619,17 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                 solves += 1
         left = np.zeros(nF, dtype=bool)
         if injective:
+            left = not_injective(gx, gy, x[:n_f_vars].reshape(nVc, n)[cut.F][:, :, :2], winding)
+        folds = int(left.sum())
+        if injective and (most_folds is None or folds <= most_folds):
             target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
             keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, n_f_vars + np.arange(k_cut * n)])
             x, left = untangle(A, b, base_C, x, keep_fixed, cut.F, n, gx, gy, target, masses, winding,
                                progress=progress)
-        return x, solves, fixed, left
+        return x, solves, fixed, left, folds
 
     first_on_grid = on_grid
-    x, extra, fixed, left = integer_map(lattice)
+    x, extra, fixed, left, folds = integer_map(lattice)
     solves += extra
     if reround and injective and integral and 0 < left.sum() <= _REROUNDED_FOLDS:
         # The integers can leave no fold-free map at all (a translation rounded by half a
@@ -638,12 +643,14 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                 break
             on_grid = first_on_grid
             try:
-                trial = integer_map(lattice_for(on_grid), [(variable, value)] + kept)
+                # an attempt that folds much more than the first one before untangling
+                # would cost many times its untangling, and rarely ends with fewer folds
+                trial = integer_map(lattice_for(on_grid), [(variable, value)] + kept, 2 * folds + 10)
             except FieldError:
                 continue
             solves += trial[1]
             if trial[3].sum() < left.sum():
-                x, _, _, left = trial
+                x, _, _, left, _ = trial
                 if not left.any():
                     break
     f = x[:n_f_vars].reshape(nVc, n)
