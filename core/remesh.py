@@ -399,8 +399,8 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     rounding is discrete, and another order often succeeds where one fails (Suzanne-63k
     with its triangles in a random order: folds and quad-dominant, pure with greedy).
     Rounding again next to folds (``reround``) stays off: on the knight at 1,000 faces it
-    removed the one fold left but made the fallbacks 60% slower, and on Suzanne once from
-    loop triangles it took twice as long for the same mesh."""
+    removed the one fold left but took 80% longer (10 -> 18 s), and on Suzanne once from
+    loop triangles more than twice as long (7.7 -> 17 s) for the same mesh."""
     def faults(integration):
         return (integration.unrounded_singularities + integration.unrounded_boundary, integration.flipped)
 
