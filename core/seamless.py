@@ -618,7 +618,7 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                 x = _solve_for(A, base_C, b, x, free, reg)
                 solves += 1
         left = np.zeros(nF, dtype=bool)
-        if injective:
+        if injective and reround:  # the second rounding compares attempts by it (untangle finds it itself)
             left = not_injective(gx, gy, x[:n_f_vars].reshape(nVc, n)[cut.F][:, :, :2], winding)
         folds = int(left.sum())
         if injective and (most_folds is None or folds <= most_folds):
@@ -648,9 +648,10 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                 trial = integer_map(lattice_for(on_grid), [(variable, value)] + kept, 2 * folds + 10)
             except FieldError:
                 continue
-            solves += trial[1]
-            if trial[3].sum() < left.sum():
-                x, _, _, left, _ = trial
+            x_again, solves_again, _, left_again, _ = trial
+            solves += solves_again
+            if left_again.sum() < left.sum():
+                x, left = x_again, left_again
                 if not left.any():
                     break
     f = x[:n_f_vars].reshape(nVc, n)
