@@ -64,7 +64,8 @@ from .power_field import (
     unit_power_field,
 )
 from .quality import MeshQuality, mesh_quality
-from .remesh import QuadRemesh, chord_density, curvature_density, quad_remesh
+from .quad_density import chord_density, curvature_density, quad_density
+from .remesh import QuadRemesh, quad_remesh
 from .representations import (
     polyvector_to_raw,
     power_to_raw,
@@ -75,11 +76,13 @@ from .representations import (
 from .sampling import poisson_disk_select, sample_poisson_disk, sample_uniform
 from .seamless import SeamlessIntegration, seamless_integration, sign_symmetry, triangular_symmetry
 from .streamlines import Streamlines, trace_streamlines
+from .surface_search import closest_faces_and_points, closest_points
 from .subdivision import SubdividedField, loop_matrix, subdivide_field, subdivide_integration
 from .symmetry import MirrorSymmetry, mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle, TangentBundle
 from .trimesh import TriMesh
 from .vertex_bundle import VertexTangentBundle
+from .vertex_placement import VertexPlacement, place_vertices, square_up
 from .visual import (
     colormap_names,
     direction_colors,

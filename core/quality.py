@@ -1,8 +1,6 @@
 """Quality metrics of polygon (quad) meshes, against the surface they approximate."""
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-import os
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -10,7 +8,8 @@ from scipy.spatial import cKDTree
 from .errors import DirectionalError
 from .mesh_io import PolygonMesh
 from .sampling import sample_uniform
-from .trimesh import TriangleSearch, TriMesh
+from .surface_search import TriangleSearch, closest_points, closest_vertex_coordinates
+from .trimesh import TriMesh
 
 
 @dataclass(frozen=True)
@@ -171,7 +170,7 @@ def _surface_normals(mesh, points, tolerance=1e-9):
     """(k, 3) float64 the TriMesh's normal at the point nearest to each of (k, 3) points:
     the face's; on an edge, the sum of the two faces' unit normals; on a vertex, the
     vertex normal (whichever face the search meets first would decide otherwise)."""
-    face, _, (v, w) = _closest(mesh, points, 16)
+    face, (v, w) = closest_vertex_coordinates(mesh, points)
     zero = np.c_[1 - v - w, v, w] < tolerance
     normal = mesh.face_normals[face].copy()
     on_edge = np.flatnonzero(zero.sum(axis=1) == 1)
@@ -201,132 +200,4 @@ def corner_angles(P):
     cos = np.einsum("ijk,ijk->ij", a, b) / np.maximum(np.linalg.norm(a, axis=2) * np.linalg.norm(b, axis=2), 1e-300)
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
-
-def closest_points(mesh, points, candidates=16, exact=False):
-    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3), among the
-    faces of its ``candidates`` nearest cover points (a nearest barycenter alone can lie
-    across a thin part of a coarse mesh); certainly the nearest with ``exact`` (slower;
-    see :func:`_closest`)."""
-    return _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)[1]
-
-
-def closest_faces_and_points(mesh, points, candidates=16, exact=False):
-    """((k,) int64 faces, (k, 3) float64 points): the face and point of a TriMesh (or any
-    TriangleSearch) nearest to every point (k, 3), as :func:`closest_points` finds them."""
-    face, foot, _ = _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)
-    return face, foot
-
-
-_CHUNK = 8192  # points per batch of the closest-point search (its arrays hold some 600 floats a point)
-_PARALLEL_FROM = 1024  # points from which two threads share a search
-_THREADS = min(2, os.cpu_count() or 1)
-_PAIRS = _CHUNK * 16  # point-face pairs per batch when the search widens
-
-
-def _closest(mesh, points, candidates, exact=False):
-    """((k,) int64 faces, (k, 3) float64 points, ((k,) float64 v, (k,) float64 w)): the
-    nearest point of a TriMesh to every point, ``a + v ab + w ac`` on its face (see
-    :func:`edge_frames`), among the faces of the nearest points of every level of the
-    mesh's :class:`FaceCover` (``candidates`` in all, at least 8 a level).
-
-    With ``exact``, a face none of whose points in a level is among them can only be
-    nearer if the farthest of those lies within the distance found plus the level's
-    reach; where that may be, the search widens (four times as many points) until it
-    cannot, so the nearest point is certain.
-
-    Many points are searched in parts by two threads (the tree queries and numpy's array
-    operations release the GIL): 1.9x as fast for 2,600 points on a 63k-face mesh."""
-    n_parts = max(-(-len(points) // _CHUNK), 2 if len(points) >= _PARALLEL_FROM else 1)
-    if n_parts == 1 or _THREADS == 1:
-        return _closest_part(mesh, points, candidates, exact)
-    mesh.face_cover.levels, mesh.edge_frames  # computed once, before the threads share them
-    bounds = np.linspace(0, len(points), n_parts + 1).astype(np.int64)
-    with ThreadPoolExecutor(max_workers=_THREADS) as pool:
-        parts = list(pool.map(lambda ends: _closest_part(mesh, points[ends[0]:ends[1]], candidates, exact),
-                              zip(bounds[:-1], bounds[1:])))
-    return (np.concatenate([f for f, _, _ in parts]), np.concatenate([q for _, q, _ in parts]),
-            tuple(np.concatenate([c[i] for _, _, c in parts]) for i in range(2)))
-
-
-def _closest_part(mesh, points, candidates, exact):
-    """:func:`_closest` of up to ``_CHUNK`` points, in the calling thread."""
-    if len(points) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), (np.zeros(0), np.zeros(0))
-    levels = mesh.face_cover.levels
-    first = max(8, candidates // len(levels))
-    found = [tree.query(points, k=min(first, len(owner))) for tree, owner, _ in levels]
-    near = np.concatenate([owner[i].reshape(len(points), -1) for (_, owner, _), (_, i) in zip(levels, found)], axis=1)
-    face, foot, v, w, d2 = _nearest_candidates(mesh, points, near)
-    if not exact:
-        return face, foot, (v, w)
-    for (tree, owner, reach), (reached, _) in zip(levels, found):
-        k = min(first, len(owner))
-        # faces whose points are all further than the k-th lie at least that far minus
-        # the reach away
-        open_ = np.flatnonzero(reached.reshape(len(points), k)[:, -1] - reach < np.sqrt(d2)) if k < len(owner) else []
-        while len(open_):
-            k = min(4 * k, len(owner))
-            step = max(1, _PAIRS // k)
-            still = []
-            for i in range(0, len(open_), step):
-                ids = open_[i:i + step]
-                reached, near = tree.query(points[ids], k=k)
-                _take_nearer(mesh, points, ids, owner[near.reshape(len(ids), k)], face, foot, v, w, d2)
-                if k < len(owner):
-                    still.append(ids[reached.reshape(len(ids), k)[:, -1] - reach < np.sqrt(d2[ids])])
-            open_ = np.concatenate(still) if still else []
-    return face, foot, (v, w)
-
-
-def _take_nearer(mesh, points, ids, near, face, foot, v, w, d2):
-    """Where a face of ``near`` ((len(ids), c) int64, repeats allowed) holds a nearer
-    point for the points ``ids``, take it into face, foot, v, w, d2 (updated in place).
-    Every distinct (point, face) pair is measured once."""
-    near = np.sort(near, axis=1)
-    distinct = np.ones(near.shape, dtype=bool)
-    distinct[:, 1:] = near[:, 1:] != near[:, :-1]
-    row, col = np.nonzero(distinct)
-    f, q, vv, ww, dd = _nearest_candidates(mesh, points[ids[row]], near[row, col][:, None])
-    order = np.lexsort((dd, row))
-    first = order[np.r_[True, row[order][1:] != row[order][:-1]]]  # each point's nearest pair
-    better = dd[first] < d2[ids[row[first]]]
-    first = first[better]
-    at = ids[row[first]]
-    face[at], foot[at], v[at], w[at], d2[at] = f[first], q[first], vv[first], ww[first], dd[first]
-
-
-def _nearest_candidates(mesh, points, near):
-    """The nearest point to every point (k, 3) on its candidate faces ``near`` ((k, c)
-    int64): (k,) int64 faces, (k, 3) float64 points, (k,) float64 v and w (the point is
-    ``a + v ab + w ac``), (k,) float64 squared distances."""
-    a, ab, ac, gram = mesh.edge_frames
-    a, ab, ac = a[near], ab[near], ac[near]  # (k, c, 3)
-    aa, bc, cc = (gram[near, i] for i in range(3))  # ab.ab, ab.ac, ac.ac: (k, c)
-    ap = points[:, None, :] - a
-    d1, d2 = np.einsum("ijk,ijk->ij", ab, ap), np.einsum("ijk,ijk->ij", ac, ap)
-    # the foot's coordinates (v, w) along ab and ac by the Voronoi region of p (Ericson,
-    # Real-Time Collision Detection, 5.1.5), regions listed first taking precedence;
-    # d3..d6 are the same dots from corners b and c
-    d3, d4, d5, d6 = d1 - aa, d2 - bc, d1 - bc, d2 - cc
-    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
-    total = va + vb + vc
-    total = np.where(total > 0, total, 1.0)
-    t_bc = (d4 - d3) / np.maximum((d4 - d3) + (d5 - d6), 1e-300)
-    regions = [  # (where, v, w)
-        ((d1 <= 0) & (d2 <= 0), 0.0, 0.0),
-        ((d3 >= 0) & (d4 <= d3), 1.0, 0.0),
-        ((vc <= 0) & (d1 >= 0) & (d3 <= 0), d1 / np.maximum(d1 - d3, 1e-300), 0.0),
-        ((d6 >= 0) & (d5 <= d6), 0.0, 1.0),
-        ((vb <= 0) & (d2 >= 0) & (d6 <= 0), 0.0, d2 / np.maximum(d2 - d6, 1e-300)),
-        ((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), 1 - t_bc, t_bc),
-    ]
-    v, w = vb / total, vc / total  # inside
-    for where, rv, rw in reversed(regions):
-        v, w = np.where(where, rv, v), np.where(where, rw, w)
-    offset = ap - v[:, :, None] * ab - w[:, :, None] * ac  # p minus its foot
-    squared = np.einsum("ijk,ijk->ij", offset, offset)
-    nearest = np.argmin(squared, axis=1)
-    rows = np.arange(len(points))
-    return (near[rows, nearest], points - offset[rows, nearest], v[rows, nearest], w[rows, nearest],
-            squared[rows, nearest])
 

@@ -28,6 +28,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ._trees import distance_to_end
+from .surface_search import TriangleSearch
 from .errors import (
     DegenerateFaceError,
     MeshError,
@@ -50,21 +51,6 @@ def _examples(ids, limit=5):
     ids = np.asarray(ids).ravel()
     shown = ", ".join(str(int(i)) for i in ids[:limit])
     return shown + (f" and {ids.size - limit} more" if ids.size > limit else "")
-
-
-class TriangleSearch:
-    """What closest-point searches cache on triangles ``V`` (n, 3), ``F`` (m, 3): a base
-    of TriMesh and of the quality metrics' polygon surfaces."""
-
-    @cached_property
-    def edge_frames(self):
-        """See :func:`edge_frames`."""
-        return edge_frames(self.V, self.F)
-
-    @cached_property
-    def face_cover(self):
-        """See :class:`FaceCover`."""
-        return FaceCover(self.V, self.F)
 
 
 class TriMesh(TriangleSearch):
@@ -476,84 +462,6 @@ class TriMesh(TriangleSearch):
         corners = np.empty(n, dtype=np.int64)
         corners[position] = np.arange(n)
         return indptr, corners
-
-
-def edge_frames(V, F):
-    """(a, ab, ac, gram) of triangles: (m, 3) float64 their first corners and the edges
-    from them, and (m, 3) float64 the dots ab.ab, ab.ac, ac.ac (what closest-point
-    searches reuse)."""
-    a = V[F[:, 0]]
-    ab, ac = V[F[:, 1]] - a, V[F[:, 2]] - a
-    gram = np.c_[np.einsum("ij,ij->i", ab, ab), np.einsum("ij,ij->i", ab, ac), np.einsum("ij,ij->i", ac, ac)]
-    return _readonly(a), _readonly(ab), _readonly(ac), _readonly(gram)
-
-
-_MOST_STEPS = 64  # lattice steps along an edge in FaceCover
-_LEVELS = 2  # of reach in FaceCover.levels: to twice the median, beyond
-
-
-class FaceCover:
-    """Points near every triangle such that every point of a triangle lies within a
-    reach of one of its own, for nearest-face searches that a long, thin or large
-    triangle cannot escape (its barycenter alone can lie far from most of it).
-
-    A triangle whose corners lie no further than 3 h from its barycenter is covered by
-    its barycenter; h is the median of that distance over the mesh, or the distance in
-    an equilateral triangle of the same area if less (a thin triangle's is). A larger or
-    thinner one is covered by the lattice spanned by its two shortest edges cut into
-    steps of at most h (up to 64 steps), over every cell that meets the triangle: every
-    point of a cell lies within half its longer diagonal of a corner.
-
-    Attributes: points (p, 3) float64; owner (p,) int64 their triangles; reach (p,)
-    float64 how far from each point its triangle's points it covers may lie.
-    """
-
-    def __init__(self, V, F):
-        a, ab, ac, gram = edge_frames(V, F)
-        aa, bc, cc = gram.T
-        radius = np.sqrt(np.maximum.reduce([aa + 2 * bc + cc, 4 * aa - 4 * bc + cc, 4 * cc - 4 * bc + aa])) / 3
-        area = 0.5 * np.sqrt(np.maximum(aa * cc - bc ** 2, 0.0))
-        equilateral = np.sqrt(4 * area / (3 * np.sqrt(3)))  # its radius at the same area
-        h = np.maximum(np.minimum(np.median(radius) if len(F) else 1.0, equilateral), 1e-300)
-        small = radius <= 3 * h
-        points, owner, reach = [a[small] + (ab[small] + ac[small]) / 3], [np.flatnonzero(small)], [radius[small]]
-        large = np.flatnonzero(~small)
-        if large.size:
-            P = V[F[large]]
-            lengths = np.linalg.norm(np.roll(P, -1, axis=1) - P, axis=2)  # edge k from corner k to k + 1
-            corner = (np.argmax(lengths, axis=1) + 2) % 3  # opposite the longest edge
-            rows = np.arange(large.size)
-            origin = P[rows, corner]
-            e1, e2 = P[rows, (corner + 1) % 3] - origin, P[rows, (corner + 2) % 3] - origin
-            n1 = np.clip(np.ceil(np.linalg.norm(e1, axis=1) / h[large]), 1, _MOST_STEPS).astype(np.int64)
-            n2 = np.clip(np.ceil(np.linalg.norm(e2, axis=1) / h[large]), 1, _MOST_STEPS).astype(np.int64)
-            s1, s2 = e1 / n1[:, None], e2 / n2[:, None]
-            cell = 0.5 * np.maximum(np.linalg.norm(s1 + s2, axis=1), np.linalg.norm(s1 - s2, axis=1))
-            # lattice points i s1 + j s2 at the corners of the cells that meet the
-            # triangle (i / n1 + j / n2 <= 1 + 1 / n1 + 1 / n2), over a grid per shape
-            for m1, m2 in np.unique(np.c_[n1, n2], axis=0):
-                faces = np.flatnonzero((n1 == m1) & (n2 == m2))
-                i, j = np.meshgrid(np.arange(m1 + 1), np.arange(m2 + 1), indexing="ij")
-                keep = i * m2 + j * m1 <= m1 * m2 + m1 + m2
-                i, j = i[keep], j[keep]
-                points.append((origin[faces, None] + i[:, None] * s1[faces, None] + j[:, None] * s2[faces, None])
-                              .reshape(-1, 3))
-                owner.append(np.repeat(large[faces], i.size))
-                reach.append(np.repeat(cell[faces], i.size))
-        self.points = np.concatenate(points)
-        self.owner = np.concatenate(owner).astype(np.int64)
-        self.reach = np.concatenate(reach)
-
-    @cached_property
-    def levels(self):
-        """[(tree, owner, reach)] the points by their reach (up to twice the median, and
-        beyond): cKDTree of the level's points, (q,) int64 their triangles, float the
-        level's largest reach. Where triangles are small a search then needs no more
-        points than their own reach asks, however large the triangles elsewhere."""
-        typical = max(float(np.median(self.reach)) if len(self.reach) else 1.0, 1e-300)
-        level = np.clip(np.floor(np.log2(np.maximum(self.reach, 1e-300) / typical)), 0, _LEVELS - 1).astype(np.int64)
-        return [(cKDTree(self.points[level == k]), self.owner[level == k], float(self.reach[level == k].max()))
-                for k in np.unique(level)]
 
 
 def position_hash(mesh, points):

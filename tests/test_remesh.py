@@ -92,7 +92,7 @@ def test_the_field_turns_freely_where_creases_disagree(monkeypatch):
 def test_closest_points_on_a_triangle():
     mesh = core.TriMesh(np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.5]]), np.array([[0, 1, 2], [1, 3, 2]]))
     points = np.array([[0.2, 0.2, 0.3], [0.5, -1.0, 0.1], [-1.0, -1.0, 0.0]])
-    np.testing.assert_allclose(core.quality.closest_points(mesh, points),
+    np.testing.assert_allclose(core.closest_points(mesh, points),
                                [[0.2, 0.2, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.0]], atol=1e-12)
 
 
@@ -283,7 +283,7 @@ def test_orientation_is_judged_against_the_input_faces_at_the_corners():
     point = np.array([[0.95, -0.95, 0.02]])
     from scipy.spatial import cKDTree
     assert cKDTree(box.barycenters).query(point)[1][0] not in top
-    assert core.quality.closest_faces_and_points(box, point)[0][0] in top
+    assert core.closest_faces_and_points(box, point)[0][0] in top
     # a small quad lying on the top, counter-clockwise seen from above, is not flipped
     little = np.array([[0.9, -0.99, 0.02], [0.99, -0.99, 0.02], [0.99, -0.9, 0.02], [0.9, -0.9, 0.02]])
     assert core.mesh_quality(little, [np.arange(4)], box, samples=1000).flipped_faces == 0
@@ -403,8 +403,8 @@ def test_fitted_quads_straddle_the_surface_and_stray_less_far():
     assert fitted.hausdorff_symmetric < 0.75 * on.hausdorff_symmetric
 
     def outside(points):  # signed distance to the input, along its normal
-        faces = core.quality.closest_faces_and_points(mesh, points)[0]
-        return np.einsum("ij,ij->i", points - core.quality.closest_points(mesh, points), mesh.face_normals[faces])
+        faces = core.closest_faces_and_points(mesh, points)[0]
+        return np.einsum("ij,ij->i", points - core.closest_points(mesh, points), mesh.face_normals[faces])
 
     V = results[1].V
     assert outside(V).min() > 0
@@ -470,7 +470,7 @@ def test_open_meshes_remesh_to_pure_quads_with_the_boundary_on_isolines(name, ta
     assert distance.max() < 3e-3 * mesh.bounding_box_diagonal
 
 
-def test_smooth_parts_are_squared_longer(monkeypatch):
+def test_smooth_parts_are_squared_longer():
     """Away from creases and curved spots squaring goes on for more rounds: on spherers
     (smooth, no creases) the corners come closer to right angles, and the quads stray no
     further from the surface. Moves that would not square a vertex's quads are left out,
@@ -479,8 +479,7 @@ def test_smooth_parts_are_squared_longer(monkeypatch):
     mesh = load_mesh("spherers.obj")
     results = {}
     for rounds in (0, 16, 32):
-        monkeypatch.setattr(core.remesh, "_SMOOTH_ROUNDS", rounds)
-        result = core.quad_remesh(mesh, 3000)
+        result = core.quad_remesh(mesh, 3000, placement=core.VertexPlacement(smooth_rounds=rounds))
         results[rounds] = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
     assert results[16].mean_angle_deviation < 0.8 * results[0].mean_angle_deviation
     assert results[32].mean_angle_deviation <= results[16].mean_angle_deviation
@@ -502,7 +501,7 @@ def test_squaring_straightens_corners_and_keeps_vertices_on_the_surface():
     jittered[inner, :2] += np.random.default_rng(0).uniform(-0.25, 0.25, (inner.sum(), 2))
     held = np.zeros(len(V), dtype=bool)
     held[idx(3, 3)] = True
-    squared = core.remesh._square_up(plane, jittered, quads, held | ~inner)
+    squared = core.square_up(plane, jittered, quads, held | ~inner)
     before = core.mesh_quality(jittered, quads, plane, samples=1000).mean_angle_deviation
     after = core.mesh_quality(squared, quads, plane, samples=1000).mean_angle_deviation
     assert after < 0.5 * before
@@ -533,7 +532,7 @@ def test_closest_points_among_long_thin_triangles(exact):
     points = np.c_[np.cos(t), np.sin(t), z] * np.r_[rng.uniform(0.99, 1.01, 400)][:, None] ** [1, 1, 0]
     everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
     truth = np.array([core.quality._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
-    found = core.quality.closest_points(mesh, points, exact=exact)
+    found = core.closest_points(mesh, points, exact=exact)
     np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
     barycenters_only = mesh.barycenter_tree.query(points, k=16)[1]
     assert np.any(core.quality._nearest_candidates(mesh, points, barycenters_only)[4] > truth + 1e-8)
@@ -545,7 +544,7 @@ def test_exact_closest_points_certify_the_nearest_face():
     points = mesh.V[rng.choice(mesh.n_vertices, 300)] + rng.normal(size=(300, 3)) * 0.02 * mesh.bounding_box_diagonal
     everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
     truth = np.array([core.quality._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
-    found = core.quality.closest_points(mesh, points, exact=True)
+    found = core.closest_points(mesh, points, exact=True)
     np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
 
 
@@ -580,46 +579,42 @@ def test_the_boundary_is_fitted_like_the_surface():
 def test_a_polygon_sags_by_the_input_vertex_beneath_it():
     # a pyramid under a square: its apex, off the square's centre, is the farthest point,
     # farther than the surface's nearest point to the square's centre
-    from core.remesh import _polygon_sags
+    from core.vertex_placement import _polygon_sags
 
     h = 0.4
     pyramid = core.TriMesh(np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0], [0.5, 0.3, h]], float),
                            np.array([[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4]]))
     square = pyramid.V[:4].copy()
     centre = square.mean(axis=0, keepdims=True)
-    centre_sag = centre - core.quality.closest_points(pyramid, centre)
+    centre_sag = centre - core.closest_points(pyramid, centre)
     assert -h < centre_sag[0, 2] < -0.5 * h
     np.testing.assert_allclose(_polygon_sags(pyramid, square, [np.arange(4)], centre_sag), [[0, 0, -h]], atol=1e-12)
 
 
-def test_fitting_to_the_input_vertices_brings_the_quads_nearer_a_coarse_input(monkeypatch):
+def test_fitting_to_the_input_vertices_brings_the_quads_nearer_a_coarse_input():
     # the rocker arm has 625 vertices, the quads 3000: the input strays farthest from the
     # quads at its vertices, which the quads' centroids do not see
-    from core import remesh
-
     mesh = load_mesh("rocker-arm1250.off")
     fitted = core.quad_remesh(mesh, 3000)
-    monkeypatch.setattr(remesh, "_polygon_sags", lambda mesh, V, faces, centroid_sag: centroid_sag)
-    centroids_only = core.quad_remesh(mesh, 3000)
+    centroids_only = core.quad_remesh(mesh, 3000, placement=core.VertexPlacement(fit_to_input_vertices=False))
     distance = [core.mesh_quality(r.V, r.faces, mesh, samples=40_000).hausdorff_symmetric
                 for r in (fitted, centroids_only)]
     assert distance[0] < 0.97 * distance[1]  # measured 0.657% against 0.698%
 
 
-def test_knife_edges_keep_output_vertices_on_them(monkeypatch):
+def test_knife_edges_keep_output_vertices_on_them():
     # quads across a crease over which the surface turns by more than 110 degrees cut it
     # off: the decimated knight's largest distance at 3,000 quads (1.09%) lay on one
-    from core.remesh import _closest_on_edges
+    from core.surface_search import closest_on_edges
 
     mesh = load_mesh("decimated-knight.off")
-    knife = core.sharp_edges(mesh, core.remesh._SNAP_CREASE)
+    knife = core.sharp_edges(mesh, core.VertexPlacement().snap_crease)
 
     def on_knife(V):
-        return int(np.sum(np.linalg.norm(_closest_on_edges(mesh, knife, V) - V, axis=1) < 1e-12))
+        return int(np.sum(np.linalg.norm(closest_on_edges(mesh, knife, V) - V, axis=1) < 1e-12))
 
     snapped = core.quad_remesh(mesh, 3000)
-    monkeypatch.setattr(core.remesh, "_SNAP_CREASE", np.pi)
-    crossing = core.quad_remesh(mesh, 3000)
+    crossing = core.quad_remesh(mesh, 3000, placement=core.VertexPlacement(snap_crease=np.pi))
     q_snapped, q_crossing = (core.mesh_quality(r.V, r.faces, mesh, samples=40_000) for r in (snapped, crossing))
     assert snapped.pure_quad and q_snapped.manifold and q_snapped.flipped_faces == 0
     assert on_knife(snapped.V) > 2 * on_knife(crossing.V)
