@@ -20,9 +20,11 @@ from .errors import (
     NonManifoldError,
     NonOrientableError,
     OrientationError,
+    SettingsError,
     UnsupportedError,
 )
 from .field import CartesianField
+from .field_design import DesignedField, alignment_constraints, design_field, merge_constraints
 from .frame_field import FrameField, frame_field
 from .field_io import (
     read_dmat,
@@ -65,7 +67,7 @@ from .power_field import (
 )
 from .quality import MeshQuality, mesh_quality
 from .quad_density import chord_density, curvature_density, quad_density
-from .remesh import QuadRemesh, quad_remesh
+from .remesh import QuadRemesh, RemeshTuning, quad_remesh
 from .representations import (
     polyvector_to_raw,
     power_to_raw,

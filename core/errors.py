@@ -40,3 +40,8 @@ class FieldError(DirectionalError):
 
 class UnsupportedError(DirectionalError):
     """The operation is not defined for this tangent bundle or field type."""
+
+
+class SettingsError(DirectionalError):
+    """Settings that do not go together or that the method does not take (an unknown
+    method, symmetry with curvature alignment, a frame field with N other than 4...)."""

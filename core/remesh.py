@@ -6,29 +6,38 @@ import time
 
 import numpy as np
 
-from .alignment import edge_constraints, sharp_edges
+from .alignment import sharp_edges
 from .cone_splitting import split_cones
-from .curvature import principal_curvature
-from .quad_density import quad_density
 from .errors import DirectionalError, FieldError
+from .field_design import MAX_TURN, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
-from .power_field import power_field, unit_power_field
+from .quad_density import quad_density
 from .seamless import seamless_integration
-from .symmetry import mirror_symmetry, symmetric_power_field
 from .tangent_bundle import FaceTangentBundle
 from .vertex_placement import VertexPlacement, place_vertices
 
 
-_FEATURE_SMOOTHING = 2  # rounds of averaging along detected sharp features (rocker arm at
-# 3,000 faces: 45 singularities instead of 59; see edge_constraints)
-_FEATURE_WEIGHT = 1.0  # soft alignment to detected sharp features, against the field's smoothness
-_CANCEL = 0.5  # grid spacings
-_FIRM = 1e3  # alignment weight that stands for "exactly" among soft ones
-_MAX_TURN = np.radians(20)  # across one edge, beyond which soft feature alignment is dropped
-_UNIT_FLOW = 3.0  # squared grid spacings of heat flow per step towards a unit field (unit_power_field)
-_RELAX_ROUNDS = 20  # heat-flow steps that relax a field following features (relax_field)
+@dataclass(frozen=True)
+class RemeshTuning:
+    """Tuned settings of :func:`quad_remesh` that a user rarely changes.
+
+    Attributes
+    ----------
+    cancel_within : float
+        Grid spacings within which opposite cones cancel (:func:`split_cones`): closer
+        than a quad, they fold the quads between them.
+    max_turn : float
+        Radians across one edge beyond which soft feature alignment is dropped (see
+        :func:`remesh_fields`).
+    placement : VertexPlacement
+        Where the vertices go after meshing (see :func:`place_vertices`).
+    """
+
+    cancel_within: float = 0.5
+    max_turn: float = MAX_TURN
+    placement: VertexPlacement = VertexPlacement()
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,75 +134,10 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     return None, False
 
 
-def _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight, symmetry,
-             relax=False):
-    """The 4-fields to integrate, in order of preference: following the ``exact`` edges
-    ((nE,) bool) and the guides exactly, the ``detected`` sharp ones ((nE,) bool) softly
-    (see :func:`quad_remesh`). With ``relax`` the fields are relaxed towards unit length
-    with their constraints kept (:func:`unit_power_field`), and those as first designed
-    follow as fallbacks."""
-    f_e, d_e = edge_constraints(mesh, exact) if exact.any() else (np.zeros(0, np.int64), np.zeros((0, 3)))
-    if guide_faces is not None and len(guide_faces):
-        guide_faces = np.asarray(guide_faces, dtype=np.int64)
-        keep = ~np.isin(f_e, guide_faces)
-        f_e = np.r_[f_e[keep], guide_faces]
-        d_e = np.r_[d_e[keep], np.asarray(guide_directions, dtype=np.float64).reshape(-1, 3)]
-    firm = len(f_e)  # the first firm constraints are followed exactly, the rest (sharp features) softly
-    sharp = detected & ~exact
-    if sharp.any():
-        # detected features zig-zag on coarse meshes: follow their smoothed direction
-        f_s, d_s = edge_constraints(mesh, sharp, smoothing=_FEATURE_SMOOTHING)
-        keep = ~np.isin(f_s, f_e)
-        f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
-    strength = np.r_[np.full(firm, _FIRM), np.full(len(f_e) - firm, _FEATURE_WEIGHT)]
-    if symmetry is not None:
-        if curvature_weight > 0:
-            raise FieldError("Symmetric remeshing does not take curvature alignment.")
-        mirror = mirror_symmetry(bundle, symmetry[0], symmetry[1], tolerance=1e-3 * mesh.bounding_box_diagonal)
-        return [symmetric_power_field(bundle, 4, mirror, f_e, d_e)]  # relaxing would break the symmetry
-    if not len(f_e) and curvature_weight <= 0:
-        return [unit_power_field(power_field(bundle, 4), _UNIT_FLOW * spacing ** 2)]
-    designed = {}  # id of each relaxed field: the field as designed
-
-    def soft(spaces, directions, weights, hard=False):
-        field = power_field(bundle, 4, spaces, directions, hard=hard, weights=None if hard else weights)
-        if not relax:
-            return field
-        relaxed = unit_power_field(field, _UNIT_FLOW * spacing ** 2, _RELAX_ROUNDS, spaces, directions, weights)
-        designed[id(relaxed)] = field
-        return relaxed
-
-    directions = bundle.to_intrinsic(f_e, d_e)
-    designs = None
-    if curvature_weight > 0:
-        pc = principal_curvature(bundle)
-        faces = np.arange(bundle.n_spaces)
-        all_directions, weights = pc.d_max.copy(), curvature_weight * pc.confidence + 1e-6
-        all_directions[f_e] = directions
-        weights[f_e] = strength
-        field = soft(faces, all_directions, weights)
-    elif firm < len(f_e):
-        field = soft(f_e, directions, strength)
-        # Where soft features disagree (creases meeting at a corner) the field may turn by
-        # tens of degrees across one edge, which quads cannot follow: the map collapses
-        # there. The faces around such edges are left free; the field as designed stays
-        # the second choice, should the freed one not round onto the grid.
-        soft_ones = np.arange(len(f_e)) >= firm
-        turning = np.abs(principal_matching(field.to_raw()).effort) / 4 > _MAX_TURN
-        free = soft_ones & np.isin(f_e, bundle.adjacency[turning].ravel())
-        if free.any():
-            keep = ~free
-            designs = [soft(f_e[keep], directions[keep], strength[keep]), field]
-    else:
-        field = soft(f_e, directions, strength, hard=True)
-    designs = designs or [field]
-    return designs + [designed[id(f)] for f in designs if id(f) in designed]
-
-
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
                 chord_tolerance=0.008, fit_surface=True, injective=True, relax_field=False, progress=None,
-                placement=VertexPlacement()):
+                tuning=RemeshTuning()):
     """Quad mesh of about ``target_faces`` faces, aligned to features, on a TriMesh.
 
     A 4-field is designed and its cones split, integrated seamlessly with the cones on
@@ -254,8 +198,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         always.
     progress : callable(fraction, text), optional
         Called before every stage; an exception it raises stops the remeshing.
-    placement : VertexPlacement
-        The tuned settings of the vertex placement (see :func:`place_vertices`).
+    tuning : RemeshTuning
+        Tuned constants (cone cancelling, feature turning, vertex placement).
 
     Returns
     -------
@@ -283,8 +227,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         density = pool.submit(quad_density, mesh, bundle, spacing, adaptive, chord_tolerance)
         prescription = pool.submit(lambda: IndexPrescriptionSolver(bundle, 4).prepare_rotations())
         search = pool.submit(lambda: (mesh.face_cover.levels, mesh.edge_frames))
-        designs = _designs(mesh, bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight,
-                           symmetry, relax_field)
+        designs = remesh_fields(bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight,
+                                symmetry, relax_field, tuning.max_turn)
         density, prescription = density.result(), prescription.result()
         search.result()
     times["field"] = time.perf_counter() - t
@@ -295,7 +239,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     for design in designs:
         # +2/4 cones make doublets, +3/4 ones a quad folded onto itself; opposite cones
         # much closer than a quad fold the quads between them
-        candidate = split_cones(principal_matching(design.to_raw()), cancel_within=_CANCEL * spacing,
+        candidate = split_cones(principal_matching(design.to_raw()), cancel_within=tuning.cancel_within * spacing,
                                 prescription=prescription)
         result, rounded = _integrate(candidate, spacing, align_boundary, density, injective,
                                      lambda fraction, text: report(0.5 + 0.2 * fraction, text))
@@ -313,7 +257,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     report(0.7, "meshing the isolines")
     polygons = mesh_isolines(integration, mesh)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
-    V = place_vertices(mesh, polygons.V, polygons.faces, spacing, exact, detected, fit_surface, placement)
+    V = place_vertices(mesh, polygons.V, polygons.faces, spacing, exact, detected, fit_surface, tuning.placement)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

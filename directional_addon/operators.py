@@ -186,93 +186,6 @@ def guide_strokes(context, source, guide_object):
     return [s @ matrix[:3, :3].T + matrix[:3, 3] for s in strokes]
 
 
-def design(core, s, mesh, bundle, groups, faces, directions, progress):
-    """The field of the chosen method (settings ``s``) and a note for the report; no
-    Blender data is touched, so this runs on a worker thread."""
-    N, hard = s.N, s.constraint == 'HARD'
-    weights = np.full(len(faces), s.alignment_weight)
-    step = lambda fraction, text="": progress(0.2 + 0.7 * fraction, text)  # noqa: E731
-    if s.method == 'POWER' and s.symmetry != 'NONE':
-        if s.align_curvature or (len(faces) and not hard):
-            raise mesh_data.BlenderMeshError("Mirror symmetry works with exact constraints and no curvature "
-                                             "alignment.")
-        normal = np.eye(3)["XYZ".index(s.symmetry)]
-        symmetry = core.mirror_symmetry(bundle, np.zeros(3), normal, groups=groups,
-                                        tolerance=1e-3 * mesh.bounding_box_diagonal)
-        return core.symmetric_power_field(bundle, N, symmetry, faces, directions), ", mirror-symmetric"
-    if s.method in {'POWER', 'CURL_REDUCED'}:
-        if s.align_curvature:
-            # curvature alignment is soft, so every constraint is: edges first, curvature elsewhere
-            pc = core.principal_curvature(bundle)
-            soft_faces = np.arange(bundle.n_spaces)
-            soft_dirs = pc.d_max.copy()
-            soft_weights = s.curvature_weight * pc.confidence + 1e-6
-            soft_dirs[faces] = bundle.to_intrinsic(faces, directions)
-            soft_weights[faces] = s.alignment_weight
-            field = core.power_field(bundle, N, soft_faces, soft_dirs, hard=False, weights=soft_weights,
-                                     groups=groups)
-        elif len(faces):
-            field = core.power_field(bundle, N, faces, directions, hard=hard, weights=weights, groups=groups)
-        else:
-            field = core.power_field(bundle, N, groups=groups)
-        if s.method == 'POWER':
-            return field, ""
-        start = core.CartesianField.from_raw(bundle, core.power_to_raw(field.data, N, normalize=True))
-        keep = hard and not s.align_curvature and len(faces)
-        reduced = core.reduce_curl(start, iterations=s.iterations, hard_spaces=faces if keep else (),
-                                   hard_vectors=directions if keep else None, progress=step)
-        curl = reduced.max_polycurl
-        return reduced.field, f"; max PolyCurl {curl[0]:.2g} -> {curl[-1]:.2g}"
-    if s.method == 'POLYVECTOR':
-        if len(faces) == 0 and not s.align_curvature:
-            return core.polyvector_field(bundle, N, groups=groups), ""
-        soft_faces, soft_dirs, soft_weights = (faces, directions, weights) if not hard else ((), None, None)
-        hard_faces, hard_dirs = (faces, directions) if hard else ((), None)
-        if s.align_curvature:
-            pc = core.principal_curvature(bundle)
-            confident = np.flatnonzero(pc.confidence > 0.3)
-            extra = bundle.to_extrinsic(confident, pc.d_max[confident])
-            soft_faces = np.r_[np.asarray(soft_faces, dtype=np.int64), confident]
-            soft_dirs = np.r_[np.zeros((0, 3)) if soft_dirs is None else soft_dirs, extra]
-            soft_weights = np.r_[np.zeros(0) if soft_weights is None else soft_weights,
-                                 s.curvature_weight * pc.confidence[confident]]
-        field = core.polyvector_field(bundle, N, hard_faces, hard_dirs, soft_faces, soft_dirs, soft_weights,
-                                      rosy=s.rosy_weight, sign_symmetric=N % 2 == 0, groups=groups)
-        return field, ""
-    if s.method == 'CONJUGATE':
-        result = core.conjugate_field(bundle, faces, directions, iterations=s.iterations, progress=step)
-        return result.field, f"; conjugacy error {result.errors[0]:.2g} -> {result.errors[-1]:.2g}"
-    if s.method == 'MIQ':
-        result = core.mixed_integer_field(bundle, N, faces, directions, progress=step)
-        return result.field, f"; angle energy {result.energy:.3g}"
-    if s.method == 'FRAME':
-        return frame_field(core, s, mesh, bundle, faces, directions), ""
-    raise mesh_data.BlenderMeshError(f"Unknown method {s.method}.")
-
-
-def frame_field(core, s, mesh, bundle, faces, directions):
-    """Frame field: edge constraints give square frames along the edges; principal
-    curvature (where it is clearly anisotropic) gives frames shortened across the
-    stronger curvature."""
-    frame_faces = [np.asarray(faces, dtype=np.int64)]
-    u = bundle.to_intrinsic(faces, directions) if len(faces) else np.zeros(0, complex)
-    frames = [np.stack([u, 1j * u], axis=1)]
-    if s.align_curvature or len(faces) == 0:
-        pc = core.principal_curvature(bundle)
-        scale = 0.1 * mesh.bounding_box_diagonal
-        chosen = np.setdiff1d(np.flatnonzero(pc.confidence > 0.5), faces)
-        if chosen.size:
-            along_max = pc.d_max[chosen] / (1 + np.abs(pc.k_max[chosen]) * scale)
-            along_min = pc.d_min[chosen] / (1 + np.abs(pc.k_min[chosen]) * scale)
-            frame_faces.append(chosen)
-            frames.append(np.stack([along_max, along_min], axis=1))
-    frame_faces = np.concatenate(frame_faces)
-    if frame_faces.size == 0:
-        raise mesh_data.BlenderMeshError("A frame field needs edges to align to, or clearly anisotropic "
-                                         "curvature: turn on an alignment source.")
-    return core.frame_field(bundle, frame_faces, np.concatenate(frames)).field
-
-
 class DIRECTIONAL_OT_design_field(_LongOperator, bpy.types.Operator):
     bl_idname = "directional.design_field"
     bl_label = "Design Field"
@@ -297,51 +210,47 @@ class DIRECTIONAL_OT_design_field(_LongOperator, bpy.types.Operator):
                     raise mesh_data.BlenderMeshError(
                         "No edges are selected: select the edges to align to, or turn off 'Selected Edges'.")
                 chosen |= mesh_data.blender_edges_to_core(ob.data, mesh, marked)
-        faces, directions = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-        if chosen.any():
-            faces, directions = core.edge_constraints(mesh, chosen)
+        strokes = (None, None)
         if self.align_strokes:
-            stroke_faces, stroke_directions = core.stroke_constraints(
-                mesh, guide_strokes(context, ob, self.guide_object))
-            # strokes win over edges on faces that have both
-            keep = ~np.isin(faces, stroke_faces)
-            faces = np.r_[faces[keep], stroke_faces]
-            directions = np.r_[directions[keep], stroke_directions]
-        return faces, directions
+            strokes = core.stroke_constraints(mesh, guide_strokes(context, ob, self.guide_object))
+        return core.alignment_constraints(mesh, chosen, *strokes)
 
     def prepare(self, context, core):
         ob = context.active_object
         V, F, poly = mesh_data.read_mesh(ob)
         mesh = core.TriMesh(V, F)
         settings = SimpleNamespace(**{name: getattr(self, name) for name in DESIGN_PROPERTIES})
-        if settings.method in {'CONJUGATE', 'FRAME'} and settings.N != 4:
-            raise mesh_data.BlenderMeshError(f"{settings.method.title()} fields are 2^2 fields: set N to 4.")
-        if settings.symmetry != 'NONE' and settings.method != 'POWER':
-            raise mesh_data.BlenderMeshError("Mirror symmetry is available with the Power Field method.")
-        prescribed = mesh_data.prescribed_indices(ob.data) if settings.method == 'INDEX_PRESCRIPTION' else None
+        method = {'MIQ': "mixed_integer"}.get(settings.method, settings.method.lower())
+        prescribed = mesh_data.prescribed_indices(ob.data) if method == "index_prescription" else None
         faces, directions = np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-        if settings.method != 'INDEX_PRESCRIPTION':
+        if prescribed is None:
             faces, directions = self.constraints(context, core, ob, mesh)
+        options = dict(hard=settings.constraint == 'HARD', weight=settings.alignment_weight,
+                       curvature_weight=settings.curvature_weight if settings.align_curvature else 0.0,
+                       symmetry=None if settings.symmetry == 'NONE' else np.eye(3)["XYZ".index(settings.symmetry)],
+                       rosy_weight=settings.rosy_weight, iterations=settings.iterations)
+        if prescribed is not None:
+            vertices = np.flatnonzero(prescribed)
+            options["singularities"] = (vertices, prescribed[vertices])
 
         def work(progress):
             progress(0.1, "building the tangent bundle")
             bundle = core.FaceTangentBundle(mesh)
             groups = core.polygon_groups(bundle, poly)
             progress(0.2, "designing the field")
+            designed = core.design_field(bundle, method, settings.N, faces, directions, groups=groups,
+                                         progress=lambda fraction, text="": progress(0.2 + 0.7 * fraction, text),
+                                         **options)
+            raw = designed.field.raw
             if prescribed is not None:
-                vertices = np.flatnonzero(prescribed)
-                result = core.index_prescription(bundle, settings.N, vertices, prescribed[vertices], groups=groups)
-                note = f" with {len(vertices)} prescribed singularities (constraint error {result.error:.1e})"
-                return bundle, result.field.raw / np.abs(result.field.raw), note
-            field, note = design(core, settings, mesh, bundle, groups, faces, directions, progress)
-            raw = field.raw
-            if settings.method in {'FRAME', 'CONJUGATE', 'POLYVECTOR', 'CURL_REDUCED'}:
+                return bundle, raw, designed.note
+            if method in {"frame", "conjugate", "polyvector", "curl_reduced"}:
                 raw = raw / np.sqrt(np.mean(np.abs(raw) ** 2))  # lengths are part of these fields
             else:
                 raw = raw / np.maximum(np.abs(raw), 1e-300)
             matched = core.principal_matching(core.CartesianField.from_raw(bundle, raw))
             aligned = f"aligned on {len(faces)} faces" if len(faces) else "unconstrained"
-            return bundle, raw, f", {aligned}; {len(matched.sing_indices)} singularities{note}"
+            return bundle, raw, f", {aligned}; {len(matched.sing_indices)} singularities{designed.note}"
 
         def finish(context, output):
             bundle, raw, note = output

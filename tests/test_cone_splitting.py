@@ -84,7 +84,7 @@ def test_cones_split_the_same_way_whatever_the_numbering():
     # Where two cones could take the same neighbour, or two neighbours tie in index and
     # angle defect, the vertices' positions decide, not their numbers. The knight's field
     # as the remesher designs it at 3,000 faces, split as it splits it.
-    from core.remesh import _CANCEL, _designs
+    from core.field_design import remesh_fields
 
     mesh = load_mesh("decimated-knight.off")
     rng = np.random.default_rng(0)
@@ -97,7 +97,7 @@ def test_cones_split_the_same_way_whatever_the_numbering():
     for m, original in ((mesh, np.arange(len(mesh.V))), (other, relabel)):
         bundle = FaceTangentBundle(m)
         none = np.zeros(m.n_edges, dtype=bool)
-        design = _designs(m, bundle, spacing, none, core.sharp_edges(m, np.radians(40)), None, None, 0.0, None)[0]
-        split = core.split_cones(core.principal_matching(design.to_raw()), cancel_within=_CANCEL * spacing)
+        design = remesh_fields(bundle, spacing, none, core.sharp_edges(m, np.radians(40)))[0]
+        split = core.split_cones(core.principal_matching(design.to_raw()), cancel_within=core.RemeshTuning().cancel_within * spacing)
         cones.append(sorted(zip(original[split.sing_local_cycles].tolist(), split.sing_indices.tolist())))
     assert cones[0] == cones[1]

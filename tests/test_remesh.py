@@ -74,19 +74,18 @@ def test_closed_meshes_remesh_to_pure_quads_within_one_percent(name):
     assert quality.hausdorff_symmetric < 0.01
 
 
-def test_the_field_turns_freely_where_creases_disagree(monkeypatch):
+def test_the_field_turns_freely_where_creases_disagree():
     # at a corner of the rocker arm two creases pull the field 38 degrees apart across
     # one edge next to a cone; followed there, the map collapses on a triangle and leaves
     # a quad 2.4 grid spacings long
     mesh = load_mesh("rocker-arm1250.off")
 
-    def distance():
-        result = core.quad_remesh(mesh, 3000)
+    def distance(tuning=core.RemeshTuning()):
+        result = core.quad_remesh(mesh, 3000, tuning=tuning)
         return core.mesh_quality(result.V, result.faces, mesh, samples=40_000).hausdorff_symmetric
 
     assert distance() < 0.01
-    monkeypatch.setattr(core.remesh, "_MAX_TURN", np.inf)
-    assert distance() > 0.012
+    assert distance(core.RemeshTuning(max_turn=np.inf)) > 0.012
 
 
 def test_closest_points_on_a_triangle():
@@ -479,7 +478,7 @@ def test_smooth_parts_are_squared_longer():
     mesh = load_mesh("spherers.obj")
     results = {}
     for rounds in (0, 16, 32):
-        result = core.quad_remesh(mesh, 3000, placement=core.VertexPlacement(smooth_rounds=rounds))
+        result = core.quad_remesh(mesh, 3000, tuning=core.RemeshTuning(placement=core.VertexPlacement(smooth_rounds=rounds)))
         results[rounds] = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
     assert results[16].mean_angle_deviation < 0.8 * results[0].mean_angle_deviation
     assert results[32].mean_angle_deviation <= results[16].mean_angle_deviation
@@ -596,7 +595,7 @@ def test_fitting_to_the_input_vertices_brings_the_quads_nearer_a_coarse_input():
     # quads at its vertices, which the quads' centroids do not see
     mesh = load_mesh("rocker-arm1250.off")
     fitted = core.quad_remesh(mesh, 3000)
-    centroids_only = core.quad_remesh(mesh, 3000, placement=core.VertexPlacement(fit_to_input_vertices=False))
+    centroids_only = core.quad_remesh(mesh, 3000, tuning=core.RemeshTuning(placement=core.VertexPlacement(fit_to_input_vertices=False)))
     distance = [core.mesh_quality(r.V, r.faces, mesh, samples=40_000).hausdorff_symmetric
                 for r in (fitted, centroids_only)]
     assert distance[0] < 0.97 * distance[1]  # measured 0.657% against 0.698%
@@ -614,7 +613,7 @@ def test_knife_edges_keep_output_vertices_on_them():
         return int(np.sum(np.linalg.norm(closest_on_edges(mesh, knife, V) - V, axis=1) < 1e-12))
 
     snapped = core.quad_remesh(mesh, 3000)
-    crossing = core.quad_remesh(mesh, 3000, placement=core.VertexPlacement(snap_crease=np.pi))
+    crossing = core.quad_remesh(mesh, 3000, tuning=core.RemeshTuning(placement=core.VertexPlacement(snap_crease=np.pi)))
     q_snapped, q_crossing = (core.mesh_quality(r.V, r.faces, mesh, samples=40_000) for r in (snapped, crossing))
     assert snapped.pure_quad and q_snapped.manifold and q_snapped.flipped_faces == 0
     assert on_knife(snapped.V) > 2 * on_knife(crossing.V)
