@@ -76,7 +76,15 @@ from .representations import (
     rotation_to_raw,
 )
 from .sampling import poisson_disk_select, sample_poisson_disk, sample_uniform
-from .seamless import SeamlessIntegration, seamless_integration, sign_symmetry, triangular_symmetry
+from .robust_integration import RobustIntegration, robust_seamless_integration
+from .seam_lattice import SeamConditions
+from .seamless import (
+    SeamlessIntegration,
+    SeamlessIntegrator,
+    seamless_integration,
+    sign_symmetry,
+    triangular_symmetry,
+)
 from .streamlines import Streamlines, trace_streamlines
 from .surface_search import closest_faces_and_points, closest_points
 from .subdivision import SubdividedField, loop_matrix, subdivide_field, subdivide_integration

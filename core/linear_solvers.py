@@ -166,8 +166,26 @@ class ConstrainedSolver:
         self.fixing = sp.identity(self.n, format="csr") if fixing is None else sp.csr_matrix(fixing)
         self.max_pending = max_pending
         self._base = None  # factorized at the first solve, with the variables fixed there
+        self._first = None  # the first factorization's state, once another replaced it
+
+    _STATE = ("m", "_lu", "_forward", "_true", "_true_abs", "_rhs", "_rhs_solution", "_base", "_slot", "_schur",
+              "_columns")
+
+    def rewind(self):
+        """Go back to the first factorization, as if the solver were new: a sequence of
+        solves after this gives what it gives on a new solver, to the bit, without
+        factorizing again. The Schur entries are computed again, in the batches the new
+        sequence asks for (their sums run in another order in other batches)."""
+        if self._first is not None:
+            for name, value in zip(self._STATE, self._first):
+                setattr(self, name, value)
+            self._first = None
+        if self._base is not None:
+            self._slot, self._schur, self._columns = {}, np.empty((0, 0)), None
 
     def _factor(self, cols, vals):
+        if self._base is not None and self._first is None:
+            self._first = tuple(getattr(self, name) for name in self._STATE)
         E = self.fixing[list(cols)]
         Cb = sp.vstack([self.C, E], format="csr")
         self.m = Cb.shape[0]

@@ -14,7 +14,7 @@ from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .quad_density import quad_density
-from .seamless import seamless_integration
+from .robust_integration import robust_seamless_integration
 from .tangent_bundle import FaceTangentBundle
 from .vertex_placement import VertexPlacement, place_vertices
 
@@ -102,36 +102,19 @@ def _on_boundary(mesh, polygons):
 
 def _integrate(field, spacing, align_boundary, density, injective, progress):
     """(SeamlessIntegration or None, pure): the field integrated with its cones on grid
-    points (pure when they all are, and the boundary on isolines where asked), else with
-    real singular values, else with the boundary off the isolines.
-
-    Where batch rounding leaves cones or boundary vertices off the grid, or folds, the
-    cones are rounded again one at a time (greedy, slower) and the better result kept:
-    rounding is discrete, and another order often succeeds where one fails (Suzanne-63k
-    with its triangles in a random order: folds and quad-dominant, pure with greedy).
-    Rounding again next to folds (``reround``) stays off: on the knight at 1,000 faces it
-    removed the one fold left but took 80% longer (10 -> 18 s), and on Suzanne once from
-    loop triangles more than twice as long (7.7 -> 17 s) for the same mesh."""
-    def faults(integration):
-        return (integration.unrounded_singularities + integration.unrounded_boundary, integration.flipped)
-
-    def attempt(round_singularities, on_isolines, rounding):
-        try:
-            return seamless_integration(field, scale=1.0 / spacing, round_singularities=round_singularities,
-                                        rounding=rounding, density=density, injective=injective,
-                                        boundary_isolines=on_isolines, reround=False, progress=progress)
-        except DirectionalError:
-            return None
-
-    for round_singularities, on_isolines in ((True, align_boundary), (False, align_boundary), (False, False)):
-        integration = attempt(round_singularities, on_isolines, "batch")
-        if round_singularities and (integration is None or faults(integration) != (0, 0)):
-            again = attempt(round_singularities, on_isolines, "greedy")
-            if again is not None and (integration is None or faults(again) < faults(integration)):
-                integration = again
-        if integration is not None:
-            return integration, bool(round_singularities and faults(integration)[0] == 0)
-    return None, False
+    points (pure when they all are, and the boundary on isolines where asked), with the
+    fallbacks of :func:`robust_seamless_integration`. Rounding again next to folds
+    (``reround``) stays off: it removes a fold left here and there for much longer runs
+    (on the knight at 1,000 faces, 80% longer)."""
+    try:
+        found = robust_seamless_integration(field, scale=1.0 / spacing, round_singularities=True,
+                                            boundary_isolines=align_boundary, injective=injective, density=density,
+                                            reround=False, progress=progress)
+    except DirectionalError:
+        return None, False
+    integration = found.integration
+    off_grid = integration.unrounded_singularities + integration.unrounded_boundary
+    return integration, bool(found.round_singularities and off_grid == 0)
 
 
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,

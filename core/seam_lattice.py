@@ -21,11 +21,53 @@ choice stays extendable to a full integer solution.
 as ``x = T y``, y the values at one copy per vertex and one translation per cut path.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 
 from .elimination import INT64_SAFE, CoefficientsTooLarge, eliminate, sparse_rows, substitution
 from .errors import FieldError
+
+
+@dataclass(frozen=True, eq=False)
+class SeamConditions:
+    """The seam conditions of an integration on a cut mesh, one per cut edge end:
+    ``f(wf) = Q_edge[edge] f(wg) - tau_edge`` at the original vertex ``vertex``.
+
+    The variables are numbered as the solver's: the value of function i at cut vertex w
+    is ``w n + i``, the translation of cut edge e in function i ``first_translation + e n + i``.
+
+    Attributes
+    ----------
+    n : int
+        Functions per vertex.
+    n_cut_edges : int
+    first_translation : int
+        Variable of the first translation (the number of function values).
+    vertex, wf, wg, edge : (m,) int64
+        Original vertex, the cut vertices on either side, and the cut edge of every
+        condition.
+    Q_edge : (n_cut_edges, n, n) float64
+        The transition of every cut edge (integer unimodular for integer lattices).
+    to_original : (nVc,) int64
+        The original vertex of every cut vertex.
+    """
+
+    n: int
+    n_cut_edges: int
+    first_translation: int
+    vertex: np.ndarray
+    wf: np.ndarray
+    wg: np.ndarray
+    edge: np.ndarray
+    Q_edge: np.ndarray
+    to_original: np.ndarray
+
+    @property
+    def translation_variables(self):
+        """(n_cut_edges n,) int64 the variables of the translations."""
+        return self.first_translation + np.arange(self.n_cut_edges * self.n)
 
 class SeamLattice:
     """Affine lattice ``z = offset + basis @ y`` (y integer) of integer variables.
@@ -188,21 +230,16 @@ def _integer_kernel(H):
     return W[:, alive]
 
 
-def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_vertices, to_original, gauge,
-                 integer_components=None, equalities=None):
+def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, equalities=None):
     """Lattice of the integer translations (and values at ``integer_vertices``).
 
     Parameters
     ----------
-    n : int, functions per vertex; k_cut : int, cut edges; n_f_vars : int, first
-        translation variable (tau of cut edge e, function i is ``n_f_vars + e n + i``;
-        the value of function i at cut vertex w is ``w n + i``).
-    vertex, wf, wg, edge : (m,) int64, one seam condition per cut edge end:
-        ``f(wf) = Q_edge[edge] f(wg) - tau_edge`` at the original vertex ``vertex``.
-    Q_edge : (k_cut, n, n) float64
-    integer_vertices : (s,) int64 original vertices whose values are rounded too.
-    to_original : (nVc,) int64 original vertex of every cut vertex.
-    gauge : (c,) int64 cut vertices held at 0.
+    conditions : SeamConditions
+    integer_vertices : (s,) int64
+        Original vertices whose values are rounded too.
+    gauge : (c,) int64
+        Cut vertices held at 0.
     integer_components : (t, 2) int64, optional
         More rounded values: function ``i`` at cut vertex ``w``, rows ``(w, i)`` (e.g. the
         function that is constant along a boundary).
@@ -217,6 +254,9 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
     reduction whose shifts are not integer unimodular matrices, a component mixed with
     others across the cut, or coefficients too large), where rounding goes on without it.
     """
+    n, k_cut, n_f_vars = conditions.n, conditions.n_cut_edges, conditions.first_translation
+    vertex, wf, wg, edge, Q_edge = conditions.vertex, conditions.wf, conditions.wg, conditions.edge, conditions.Q_edge
+    to_original = conditions.to_original
     found = _seam_relations(n, vertex, wf, wg, edge, Q_edge)
     if found is None:
         return None
@@ -331,11 +371,11 @@ def seam_lattice(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, integer_verti
     return SeamLattice(np.concatenate(variables), np.asarray(basis, dtype=np.int64))
 
 
-def seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, to_original):
+def seam_basis(conditions):
     """Every solution of the seam conditions as ``x = T y``, by exact elimination.
 
-    The seam conditions ``f(wf) = Q_edge[edge] f(wg) - tau_edge`` (arguments as for
-    :func:`seam_lattice`) give every cut copy of a vertex through its root copy and the
+    The seam conditions ``f(wf) = Q_edge[edge] f(wg) - tau_edge`` (a SeamConditions)
+    give every cut copy of a vertex through its root copy and the
     translations, and the loops around the vertices relate the translations; those
     relations with a unit coefficient are eliminated too (along a cut path every edge
     has the same translation). The others (around cones: ``(I - Q) f = ...``) are left
@@ -346,11 +386,12 @@ def seam_basis(n, k_cut, n_f_vars, vertex, wf, wg, edge, Q_edge, to_original):
     eliminated exactly (shifts that are not integer unimodular matrices, or a vertex whose
     copies form two loops).
     """
-    found = _seam_relations(n, vertex, wf, wg, edge, Q_edge)
+    n, k_cut, n_f_vars = conditions.n, conditions.n_cut_edges, conditions.first_translation
+    found = _seam_relations(n, conditions.vertex, conditions.wf, conditions.wg, conditions.edge, conditions.Q_edge)
     if found is None:
         return None
     copies, relations = found
-    to_original = np.asarray(to_original, dtype=np.int64)
+    to_original = np.asarray(conditions.to_original, dtype=np.int64)
     n_vertices = int(to_original.max()) + 1 if to_original.size else 0
     n_tau = n * k_cut
     n_cols = n_tau + n * n_vertices  # tau_e,j at e n + j, then f_j at the root of p at n_tau + p n + j

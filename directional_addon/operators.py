@@ -484,31 +484,17 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
         def work(progress):
             progress(0.05, "integrating the field")
             groups = core.polygon_groups(bundle, poly)
-            options = dict(scale=scale, integral=integral, groups=groups, lengths=lengths, injective=injective,
-                           boundary_isolines=boundary_isolines, progress=lambda fraction, text: progress(0.5 + 0.3 * fraction,
-                                                                    "removing fold-overs: " + text))
 
-            def integrate(round_singularities):
-                result = core.seamless_integration(field, round_singularities=round_singularities, **options)
-                if injective and integral and result.flipped:
-                    # rounding is discrete: rounded one at a time, the integers often leave
-                    # no fold where the batch's did (torus.obj at spacing 8)
-                    progress(0.5, "rounding again, one value at a time")
-                    again = core.seamless_integration(field, round_singularities=round_singularities,
-                                                      rounding="greedy", **options)
-                    if again.flipped < result.flipped:
-                        return again
-                return result
+            def untangling(fraction, text):
+                progress(0.5 + 0.3 * fraction, "removing fold-overs: " + text)
 
-            try:
-                result = integrate(round_singularities)
-                off_grid = result.unrounded_singularities
-            except core.FieldError:
-                if not round_singularities:
-                    raise
-                # rounding the singular values can still fail (a reduction without a seam
-                # lattice, or coefficients too large for one): keep the integer jumps only
-                result = integrate(False)
+            found = core.robust_seamless_integration(field, scale=scale, round_singularities=round_singularities,
+                                                     boundary_isolines=boundary_isolines, injective=injective,
+                                                     integral=integral, groups=groups, lengths=lengths,
+                                                     progress=untangling)
+            result = found.integration
+            off_grid = result.unrounded_singularities
+            if round_singularities and not found.round_singularities:
                 singular = np.isin(result.cut.to_original, core.principal_matching(field).sing_local_cycles)
                 values = result.functions[singular]
                 off = np.abs(values - np.rint(values)).max(axis=1, initial=0) > 1e-6
@@ -531,12 +517,12 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                 progress(0.9, "tracing the grid lines")
                 lines = [core.isoline_polylines(result.cut.V, result.cut.F, result.functions[:, k])
                          for k in range(2)]
-            return result, packed, lines, off_grid
+            return result, packed, lines, off_grid, found.boundary_isolines
 
         draw_isolines = self.isolines
         return work, lambda context, output: self.write(context, core, mesh, *output)
 
-    def write(self, context, core, mesh, result, packed, lines, off_grid):
+    def write(self, context, core, mesh, result, packed, lines, off_grid, boundary_on_isolines):
         me = context.active_object.data
         tri_loops = np.empty(3 * len(me.loop_triangles), dtype=np.int32)
         me.loop_triangles.foreach_get("loops", tri_loops)
@@ -571,6 +557,8 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             problems.append(f"{off_grid} singularities could not be put on grid points")
         if result.unrounded_boundary:
             problems.append(f"{result.unrounded_boundary} boundary vertices could not be put on grid lines")
+        if self.boundary_isolines and result.integral and not boundary_on_isolines:
+            problems.append("the boundary could not be put on grid lines")
         self.report({'WARNING'} if problems else {'INFO'},
                     f"UV layer 'Directional Seamless' ({kind} seamless, {len(result.cut_edges)} cut edges, "
                     f"{result.flipped} flipped triangles, {result.solves} solves)"

@@ -157,30 +157,28 @@ def test_a_relaxed_field_keeps_following_its_constraints():
     assert np.median(gap(free)) > 2 * np.median(gap(relaxed))
 
 
-def test_rounding_spares_the_solves_the_seam_lattice_shows_would_fail(monkeypatch):
+def test_rounding_spares_the_solves_the_seam_lattice_shows_would_fail():
     """A rounding choice whose values, as the seam lattice then determines them, already
     put two cones on one grid point or a cone onto a boundary isoline is refused without
-    a solve: the rocker arm's relaxed fields at 1,000 faces round to the same maps with
-    fewer solves (measured: 11 + 69 against 22 + 70)."""
+    a solve: the rocker arm's relaxed fields at 1,000 faces, integrated as the remesher
+    does, round to the same maps with fewer solves (measured: 11 + 69 against 22 + 70)."""
+    from core.field_design import remesh_fields
+
     mesh = load_mesh("rocker-arm1250.off")
-    integrate = core.remesh.seamless_integration
-    runs = []
-
-    def recorded(*args, **kwargs):
-        runs[-1].append(integrate(*args, **kwargs))
-        return runs[-1][-1]
-
-    monkeypatch.setattr(core.remesh, "seamless_integration", recorded)
-    for foresee in (True, False):
-        monkeypatch.setattr(core.seamless, "_FORESEE_COLLISIONS", foresee)
-        runs.append([])
-        core.quad_remesh(mesh, 1000, relax_field=True)
-    foreseen, solved = runs
-    assert len(foreseen) == len(solved)
-    for a, b in zip(foreseen, solved):
-        np.testing.assert_array_equal(np.rint(a.translations), np.rint(b.translations))
-        np.testing.assert_allclose(a.functions, b.functions, rtol=0, atol=1e-9)
-    assert sum(r.solves for r in foreseen) < 0.9 * sum(r.solves for r in solved)
+    bundle = core.FaceTangentBundle(mesh)
+    spacing = np.sqrt(mesh.face_areas.sum() / 1000)
+    fields = remesh_fields(bundle, spacing, mesh.is_boundary_edge, core.sharp_edges(mesh, np.radians(40)), relax=True)
+    solves = {True: 0, False: 0}
+    for field in fields[:2]:
+        split = core.split_cones(core.principal_matching(field.to_raw()), cancel_within=0.5 * spacing)
+        integrator = core.SeamlessIntegrator(split, 1 / spacing, round_singularities=True, injective=True,
+                                             boundary_isolines=True)
+        foreseen, solved = (integrator.integrate(reround=False, foresee_collisions=f) for f in (True, False))
+        np.testing.assert_array_equal(np.rint(foreseen.translations), np.rint(solved.translations))
+        np.testing.assert_allclose(foreseen.functions, solved.functions, rtol=0, atol=1e-9)
+        solves[True] += foreseen.solves
+        solves[False] += solved.solves
+    assert solves[True] < 0.9 * solves[False]
 
 
 def test_remesh_falls_back_and_says_so():
@@ -191,23 +189,22 @@ def test_remesh_falls_back_and_says_so():
 
 
 def test_rounding_that_leaves_folds_is_tried_again_greedily(monkeypatch):
-    # batch rounding is made to report folds: the cones are rounded again one at a time,
-    # and that result, without folds, is the one meshed
+    # batch rounding is made to report folds: the cones are rounded again one at a time
+    # (with the same integrator), and that result, without folds, is the one meshed
     from dataclasses import replace
 
-    from core import remesh
+    roundings, integrators = [], []
+    real = core.SeamlessIntegrator.integrate
 
-    roundings = []
-    real = remesh.seamless_integration
+    def folding_in_batches(self, rounding="batch", *args, **kwargs):
+        roundings.append(rounding)
+        integrators.append(self)
+        result = real(self, rounding, *args, **kwargs)
+        return replace(result, flipped=3) if rounding == "batch" else result
 
-    def folding_in_batches(*args, **kwargs):
-        roundings.append(kwargs["rounding"])
-        result = real(*args, **kwargs)
-        return replace(result, flipped=3) if kwargs["rounding"] == "batch" else result
-
-    monkeypatch.setattr(remesh, "seamless_integration", folding_in_batches)
+    monkeypatch.setattr(core.SeamlessIntegrator, "integrate", folding_in_batches)
     result = core.quad_remesh(load_mesh("torus.obj"), 500)
-    assert roundings[:2] == ["batch", "greedy"]
+    assert roundings[:2] == ["batch", "greedy"] and integrators[0] is integrators[1]
     assert result.pure_quad and "folds" not in result.message
 
 
@@ -530,11 +527,11 @@ def test_closest_points_among_long_thin_triangles(exact):
     t, z = rng.uniform(0, 2 * np.pi, 400), rng.uniform(-1.5, 1.5, 400)
     points = np.c_[np.cos(t), np.sin(t), z] * np.r_[rng.uniform(0.99, 1.01, 400)][:, None] ** [1, 1, 0]
     everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
-    truth = np.array([core.quality._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
+    truth = np.array([core.surface_search._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
     found = core.closest_points(mesh, points, exact=exact)
     np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
     barycenters_only = mesh.barycenter_tree.query(points, k=16)[1]
-    assert np.any(core.quality._nearest_candidates(mesh, points, barycenters_only)[4] > truth + 1e-8)
+    assert np.any(core.surface_search._nearest_candidates(mesh, points, barycenters_only)[4] > truth + 1e-8)
 
 
 def test_exact_closest_points_certify_the_nearest_face():
@@ -542,7 +539,7 @@ def test_exact_closest_points_certify_the_nearest_face():
     rng = np.random.default_rng(2)
     points = mesh.V[rng.choice(mesh.n_vertices, 300)] + rng.normal(size=(300, 3)) * 0.02 * mesh.bounding_box_diagonal
     everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
-    truth = np.array([core.quality._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
+    truth = np.array([core.surface_search._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
     found = core.closest_points(mesh, points, exact=True)
     np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
 
@@ -552,9 +549,9 @@ def test_closest_points_searched_in_parts_by_threads_are_the_same(exact):
     mesh = load_mesh("bumpy.off")
     rng = np.random.default_rng(7)
     points = mesh.V[rng.choice(mesh.n_vertices, 20_000)] + rng.normal(size=(20_000, 3)) * 0.01
-    assert len(points) > 2 * core.quality._CHUNK  # three parts
-    faces, feet, _ = core.quality._closest(mesh, points, 16, exact)
-    alone = [core.quality._closest_part(mesh, part, 16, exact) for part in np.array_split(points, 40)]
+    assert len(points) > 2 * core.surface_search._CHUNK  # three parts
+    faces, feet, _ = core.surface_search._closest(mesh, points, 16, exact)
+    alone = [core.surface_search._closest_part(mesh, part, 16, exact) for part in np.array_split(points, 40)]
     np.testing.assert_array_equal(feet, np.concatenate([q for _, q, _ in alone]))
     np.testing.assert_array_equal(faces, np.concatenate([f for f, _, _ in alone]))
 

@@ -352,16 +352,16 @@ def test_rounding_keeps_nearby_singularities_on_different_grid_points():
     # four values that all round to 0: as two (u, v) blocks of nearby singular vertices
     # they must not both land on the grid point (0, 0)
     from core.linear_solvers import ConstrainedSolver
-    from core.seamless import _round_to_integers
+    from core.integer_rounding import round_to_integers
 
     A = sp.identity(4, format="csr")
     b = np.array([0.2, 0.1, 0.3, 0.05])
     system = ConstrainedSolver(A, sp.csr_matrix((0, 4)), b, np.zeros(0), 1e-12)
     stages = [np.arange(4)]
-    together, _, _, _ = _round_to_integers(system, system.solve(), stages, "batch")
+    together, _, _, _ = round_to_integers(system, system.solve(), stages, "batch")
     np.testing.assert_allclose(together, 0.0, atol=1e-12)
     blocks = (np.array([[0, 1]]), np.array([[2, 3]]))
-    apart, _, left, _ = _round_to_integers(system, system.solve(), stages, "batch", blocks)
+    apart, _, left, _ = round_to_integers(system, system.solve(), stages, "batch", blocks)
     assert not left and np.allclose(apart, np.rint(apart), atol=1e-12)
     assert np.abs(apart[:2] - apart[2:]).max() > 0.5
 
@@ -374,7 +374,7 @@ def test_a_vertex_released_from_a_boundary_isoline_alone_keeps_the_lattice():
     # 66 ms a time on Suzanne, had taken 22 of 42 s at 1,000 faces)
     from core.linear_solvers import ConstrainedSolver
     from core.seam_lattice import SeamLattice
-    from core.seamless import _round_to_integers
+    from core.integer_rounding import round_to_integers
 
     system = ConstrainedSolver(sp.identity(2, format="csr"), sp.csr_matrix((0, 2)), np.array([0.4, 0.5]),
                                np.zeros(0), 1e-12)
@@ -388,7 +388,7 @@ def test_a_vertex_released_from_a_boundary_isoline_alone_keeps_the_lattice():
                 return SeamLattice([0, 1], [[1], [1]])
             return np.array([variable]), on_the_grid, build
 
-        x, _, left, fixed = _round_to_integers(system, system.solve(), [np.arange(2), np.zeros(0, np.int64)],
+        x, _, left, fixed = round_to_integers(system, system.solve(), [np.arange(2), np.zeros(0, np.int64)],
                                                "batch", lattice=SeamLattice([0, 1], [[1], [1]]), relax=relax,
                                                sides=sides)
         assert sorted(left) == [0, 1] and not fixed
@@ -399,7 +399,7 @@ def test_a_vertex_released_from_a_boundary_isoline_alone_keeps_the_lattice():
 def test_rounding_keeps_a_triangle_of_singular_corners_from_collapsing():
     # three corners (u, v) that all round onto the line v = 0
     from core.linear_solvers import ConstrainedSolver
-    from core.seamless import _round_to_integers
+    from core.integer_rounding import round_to_integers
 
     b = np.array([0.1, 0.1, 1.2, 0.2, 2.1, 0.3])
     system = ConstrainedSolver(sp.identity(6, format="csr"), sp.csr_matrix((0, 6)), b, np.zeros(0), 1e-12)
@@ -410,23 +410,23 @@ def test_rounding_keeps_a_triangle_of_singular_corners_from_collapsing():
         return (u[1] - u[0]) * (v[2] - v[0]) - (u[2] - u[0]) * (v[1] - v[0])
 
     assert area(b) > 0
-    free, _, _, _ = _round_to_integers(system, system.solve(), [np.arange(6)], "batch")
+    free, _, _, _ = round_to_integers(system, system.solve(), [np.arange(6)], "batch")
     assert abs(area(free)) < 1e-12  # what rounding alone does
-    guarded, _, left, _ = _round_to_integers(system, system.solve(), [np.arange(6)], "batch", pinned=corners)
+    guarded, _, left, _ = round_to_integers(system, system.solve(), [np.arange(6)], "batch", pinned=corners)
     assert not left and np.allclose(guarded, np.rint(guarded), atol=1e-12)
     assert area(guarded) > 0.5
 
 
 def test_rounding_keeps_a_singular_value_inside_the_boundary_isoline():
     from core.linear_solvers import ConstrainedSolver
-    from core.seamless import _round_to_integers
+    from core.integer_rounding import round_to_integers
 
     b = np.array([0.4, 0.3])  # a singular value just inside a boundary value
     system = ConstrainedSolver(sp.identity(2, format="csr"), sp.csr_matrix((0, 2)), b, np.zeros(0), 1e-12)
-    free, _, _, _ = _round_to_integers(system, system.solve(), [np.arange(2)], "batch")
+    free, _, _, _ = round_to_integers(system, system.solve(), [np.arange(2)], "batch")
     assert abs(free[0] - free[1]) < 1e-12
     sides = (np.array([0]), np.array([1]), np.array([1.0]))
-    guarded, _, left, _ = _round_to_integers(system, system.solve(), [np.arange(2)], "batch", sides=sides)
+    guarded, _, left, _ = round_to_integers(system, system.solve(), [np.arange(2)], "batch", sides=sides)
     assert not left and np.allclose(guarded, np.rint(guarded)) and guarded[0] > guarded[1]
 
 
@@ -560,3 +560,53 @@ def test_schur_entries_from_sparse_forward_solves():
     np.testing.assert_allclose(system.solve(range(3), values[:3]),
                                spla.spsolve(sp.bmat([[A, fixing[:3].T], [fixing[:3], None]], format="csc"),
                                             np.r_[b, values[:3]])[:n], atol=1e-10)
+
+
+def test_an_integrator_rounds_again_as_a_new_one_would_without_factorizing_again(monkeypatch):
+    # the knight's sharp-edge field: the batch rounding leaves cones off the grid, so a
+    # greedy one follows on the same integrator, as the remesher's fallback does
+    from core.linear_solvers import ConstrainedSolver
+
+    mesh = load_mesh("decimated-knight.off")
+    bundle = core.FaceTangentBundle(mesh)
+    faces, directions = core.edge_constraints(mesh, core.sharp_edges(mesh, np.radians(40)))
+    field = core.split_cones(core.principal_matching(core.power_field(bundle, 4, faces, directions).to_raw()))
+    factorizations = []  # the solver of every factorization
+    real = ConstrainedSolver._factor
+    monkeypatch.setattr(ConstrainedSolver, "_factor", lambda self, *a: factorizations.append(self) or real(self, *a))
+    options = dict(round_singularities=True, injective=True)
+    scale = 1 / (4 * np.sqrt(mesh.face_areas.mean()))
+    integrator = core.SeamlessIntegrator(field, scale, **options)
+    batch = integrator.integrate("batch", reround=False)
+    assert batch.unrounded_singularities > 0
+    start = len(factorizations)
+    again = integrator.integrate("greedy", reround=False)
+    reused = sum(f is integrator.system.solver for f in factorizations[start:])
+    other = core.SeamlessIntegrator(field, scale, **options)
+    new = other.integrate("greedy", reround=False)
+    assert reused == sum(f is other.system.solver for f in factorizations) - 1  # all but the first
+    np.testing.assert_array_equal(again.functions, new.functions)
+    np.testing.assert_array_equal(again.translations, new.translations)
+    assert (again.solves, again.flipped) == (new.solves, new.flipped)
+
+
+def test_a_solver_rewound_solves_as_a_new_one():
+    from core.linear_solvers import ConstrainedSolver, regularizer
+
+    rng = np.random.default_rng(3)
+    B = sp.random(40, 40, density=0.1, random_state=rng) + sp.identity(40)
+    A = (B @ B.T).tocsr()
+    b = rng.normal(size=40)
+    C = sp.csr_matrix((0, 40))
+    order = rng.permutation(40)[:12]
+    values = rng.integers(-3, 3, 12).astype(float)
+
+    def solutions(solver):
+        return [solver.solve(order[:k].tolist(), values[:k].tolist()) for k in range(len(order) + 1)]
+
+    solver = ConstrainedSolver(A, C, b, np.zeros(0), regularizer(A), max_pending=3)
+    solutions(solver)  # past three pending values it factorizes again
+    solver.rewind()
+    fresh = ConstrainedSolver(A, C, b, np.zeros(0), regularizer(A), max_pending=3)
+    for x, y in zip(solutions(solver), solutions(fresh)):
+        np.testing.assert_array_equal(x, y)

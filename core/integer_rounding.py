@@ -1,0 +1,281 @@
+"""Rounding a seamless integration's variables to integers, and the constrained system it
+solves after every choice.
+
+:func:`round_to_integers` fixes variables stage by stage (the singular values and the
+boundary's, then the translations), each choice taken from the values the seam lattice
+still allows and checked by a solve of :class:`SeamSystem`, whose factorization is kept
+across choices (the values fixed since enter through a Schur complement).
+"""
+
+import numpy as np
+import scipy.sparse as sp
+
+from .elimination import null_space_basis
+from .linear_solvers import ConstrainedSolver, regularizer
+
+
+def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None, sides=None,
+                       first=(), foresee_collisions=True):
+    """Fix variables to integers, stage by stage, re-solving after every choice.
+
+    stages : list of (k,) int64 candidate variable ids. Candidates nearest an admissible
+    integer go first (one per solve for "greedy", a quarter of the open ones for "batch").
+    lattice : SeamLattice, optional
+        The integer solutions of the seam conditions: every choice is taken from the
+        values a variable may still take (so it can always be completed), and fixing it
+        updates the lattice. Without it (non-integral reductions) a choice that
+        contradicts earlier ones is undone and retried one by one, then with the other
+        neighbouring integer; in the last stage (the translations, which must all become
+        integers) a batch stage that still meets a contradiction is redone greedily.
+        A candidate that cannot be fixed in an earlier stage is left fractional (a
+        singularity off the grid).
+    apart : ((k, n) int64, (k, n) int64), optional
+        Pairs of variable blocks (the functions at two nearby singular vertices) that
+        must not take identical values: a choice making them equal counts as a
+        contradiction (two singularities on one grid point collapse the quads between),
+        except in the last stage with a lattice when neither neighbouring integer of a
+        translation avoids it (the translations must all become integers).
+    pinned : (t, 3, 2) int64, optional
+        Variables (f0, f1) at the corners of the faces whose corners are all singular
+        vertices: once they are all on the grid the face's image is fixed, so a choice
+        that leaves it collapsed or turned over counts as a contradiction too.
+    sides : ((k,) int64, (k,) int64, (k,) float64), optional
+        Variables a, b and a sign s: a - b must keep the sign s (a singular value on the
+        inner side of a boundary isoline); a choice that puts it on or across counts as
+        a contradiction too.
+    relax : callable(variable) -> ((k,) int64, bool, callable() -> SeamLattice or None), optional
+        With a lattice, for a variable that cannot be fixed in an earlier stage: every
+        variable of its vertex, whether that vertex was held on the grid (its
+        integrality is then given up), and a builder of the lattice without it (which
+        gives None if it cannot be built). A vertex that was not (on a boundary isoline
+        only) keeps the lattice as it is, unless some of its variables had been fixed.
+    first : sequence of (variable, integer value), optional
+        Choices made together before the stages, in one solve; one that the choices before
+        it determine or make inadmissible is left out. Should the guards or the solve
+        refuse them, the first alone is tried.
+
+    foresee_collisions : bool
+        With a lattice, a choice that the guards refuse already through the values the
+        lattice then determines is refused without a solve (the same results, fewer
+        solves).
+
+    Returns the solution, the number of solves, the candidates left fractional and the
+    variables fixed.
+    """
+    fixed_cols, fixed_vals = [], []
+    solves = 0
+
+    def collisions(y, known=None):
+        """(c,) bool guarded configurations that y ((n,) float64) makes collide; with
+        ``known`` ((n,) bool), only those whose variables are all known."""
+        known = np.ones(len(y), dtype=bool) if known is None else known
+        bad = [np.zeros(0, dtype=bool) if apart is None else
+               np.all((np.abs(y[apart[0]] - y[apart[1]]) < 1e-9) & known[apart[0]] & known[apart[1]], axis=1)]
+        if pinned is not None and len(pinned):
+            u, v = y[pinned[..., 0]], y[pinned[..., 1]]
+            area = (u[:, 1] - u[:, 0]) * (v[:, 2] - v[:, 0]) - (u[:, 2] - u[:, 0]) * (v[:, 1] - v[:, 0])
+            on_grid = np.all((np.abs(y[pinned] - np.rint(y[pinned])) < 1e-9) & known[pinned], axis=(1, 2))
+            bad.append(on_grid & (area < 1e-9))
+        if sides is not None:
+            bad.append(((y[sides[0]] - y[sides[1]]) * sides[2] < 1e-9) & known[sides[0]] & known[sides[1]])
+        return np.concatenate(bad)
+
+    watched = [*(apart if apart is not None else ()), *([] if pinned is None else [pinned]),
+               *(sides[:2] if sides is not None else ())]
+    guarded = np.unique(np.concatenate([np.ravel(w) for w in watched] + [np.zeros(0)]).astype(np.int64))
+
+    def collide_when_determined():
+        """Whether the values the lattice now determines make guarded configurations
+        collide that do not in x (the solve would find them so)."""
+        if lattice is None or not foresee_collisions:
+            return False
+        ids = guarded[np.isin(guarded, lattice.variables)]  # a vertex left off the grid has left it
+        if not ids.size:
+            return False
+        near, steps = lattice.nearest(ids, x[ids])
+        y, known = x.copy(), np.zeros(len(x), dtype=bool)
+        y[ids[steps == 0]], known[ids[steps == 0]] = near[steps == 0], True
+        return bool(np.any(collisions(y, known) & ~collisions(x)))
+
+    def nearest(c):
+        """(value, step) nearest admissible value of variable c; step 0: determined."""
+        if lattice is None:
+            return float(np.rint(x[c])), 1
+        near, steps = lattice.nearest([c], x[[c]])
+        return float(near[0]), int(steps[0])
+
+    def try_fix(cols, vals=None, guard=True):
+        """Fix cols (at vals, or each at its nearest admissible value) and re-solve; with
+        ``guard``, a choice that makes singular vertices collide is a contradiction."""
+        nonlocal x, solves
+        saved = lattice.state() if lattice is not None else None
+        new_cols, new_vals = [], []
+        for i, c in enumerate(cols):
+            v, step = (vals[i], 1) if vals is not None else nearest(c)
+            if vals is not None and lattice is not None:
+                near, steps = lattice.nearest([c], [v])
+                if steps[0] == 0 or abs(near[0] - v) > 1e-9:
+                    continue  # determined, or made inadmissible, by the choices before it
+            if step == 0:
+                continue  # determined by the choices before it
+            if lattice is not None:
+                lattice.fix(c, v)
+            new_cols.append(int(c))
+            new_vals.append(float(v))
+        if not new_cols:
+            return True
+        if guard and collide_when_determined():
+            lattice.restore(saved)
+            return False
+        fixed_cols.extend(new_cols)
+        fixed_vals.extend(new_vals)
+        trial = system.solve(fixed_cols, fixed_vals)
+        solves += 1
+        # contradicting choices show up as violated seam conditions as much as fixed values
+        if system.violation(trial, fixed_cols, fixed_vals) < 1e-8 and not (
+                guard and np.any(collisions(trial) & ~collisions(x))):
+            x = trial
+            return True
+        del fixed_cols[-len(new_cols):], fixed_vals[-len(new_cols):]
+        if saved is not None:
+            lattice.restore(saved)
+        return False
+
+    def distances(candidates, skip):
+        """Distance of every candidate to its nearest admissible value (0 where skipped)."""
+        out = np.zeros(candidates.size)
+        live = candidates[~skip]
+        if lattice is None:
+            out[~skip] = np.abs(x[live] - np.rint(x[live]))
+        else:
+            near, steps = lattice.nearest(live, x[live])
+            out[~skip] = np.where(steps == 0, 0.0, np.abs(x[live] - near))
+        return out
+
+    if len(first):
+        cols, vals = [int(c) for c, _ in first], [float(v) for _, v in first]
+        if not try_fix(cols, vals) and len(cols) > 1:
+            try_fix(cols[:1], vals[:1])
+    unroundable = []
+    for stage, candidates in enumerate(stages):
+        last = stage == len(stages) - 1
+        start = (len(fixed_cols), x.copy())
+        # batch size cap: 1 is greedy; halved when a batch meets a contradiction, doubled
+        # again after every batch that does not
+        cap, restarted = (1 if rounding == "greedy" else None), False
+        skip = np.zeros(candidates.size, dtype=bool)
+        while True:
+            distance = distances(candidates, skip)
+            open_ = np.flatnonzero((distance > 1e-10) & ~skip)
+            if open_.size == 0:
+                break
+            order = open_[np.argsort(distance[open_], kind="stable")]
+            size = max(1, open_.size // 4)
+            take = order[: size if cap is None else min(size, cap)]
+            if try_fix(candidates[take].tolist()):
+                if cap is not None and rounding == "batch":
+                    cap *= 2
+                continue
+            if take.size > 1:
+                cap = take.size // 2
+                continue
+            c = int(candidates[take[0]])
+            value, step = nearest(c)
+            if step:
+                other = value + (step if x[c] > value else -step)
+                if try_fix([c], [other]):
+                    continue
+                if last and lattice is not None and try_fix([c], guard=False):
+                    continue  # the translations must all become integers: keep the collision
+            if last and rounding == "batch" and not restarted and lattice is None:
+                restarted, cap = True, 1
+                del fixed_cols[start[0]:], fixed_vals[start[0]:]
+                x = start[1].copy()
+                skip[:] = False
+                continue
+            if lattice is not None and relax is not None and not last:
+                # leave this singular vertex off the grid: its values become real, so the
+                # lattice no longer forces them onto the grid (and onto another cone)
+                released, on_the_grid, build = relax(c)
+                keep = ~np.isin(fixed_cols, released)
+                if on_the_grid or not keep.all():
+                    fixed_cols[:] = np.asarray(fixed_cols, dtype=np.int64)[keep].tolist()
+                    fixed_vals[:] = np.asarray(fixed_vals)[keep].tolist()
+                    lattice = build()
+                    if lattice is not None:  # else rounding goes on as without a lattice
+                        for fc, fv in zip(fixed_cols, fixed_vals):
+                            lattice.fix(fc, fv)
+                gone = np.isin(candidates, released)
+                skip |= gone
+                unroundable.extend(candidates[gone].tolist())
+                continue
+            skip[take] = True
+            unroundable.extend(candidates[take].tolist())
+    return x, solves, unroundable, fixed_cols
+
+
+class SeamSystem:
+    """min x^T A x / 2 - b^T x subject to C x = 0 and fixed values of chosen variables.
+
+    With a ``basis`` T of the seam conditions' solutions (:func:`seam_basis`) it is solved
+    over z, x = T N z, N a basis of the solutions of the rows of C that T does not
+    satisfy (the loops around cones, the gauge, the boundary isolines): a positive-
+    definite system with one unknown per vertex and function instead of one per cut
+    copy, and no constraints (about half the fill of the constrained one). Should its
+    factorization fail, the constrained system is solved instead. ``solve`` and
+    ``violation`` speak of x either way.
+    """
+
+    def __init__(self, A, C, b, basis):
+        self.A, self.C, self.b = A, C, b
+        self.basis = basis
+        if basis is None:
+            self.solver = self._constrained()
+            return
+        C_y = (C @ basis).tocsr()
+        C_y.data[np.abs(C_y.data) < 1e-12] = 0
+        C_y.eliminate_zeros()
+        basis = (basis @ null_space_basis(C_y[np.flatnonzero(np.diff(C_y.indptr))])).tocsr()
+        A_z = (basis.T @ A @ basis).tocsr()
+        self.basis = basis
+        self.solver = ConstrainedSolver(A_z, sp.csr_matrix((0, A_z.shape[0])), basis.T @ b, np.zeros(0),
+                                        regularizer(A_z), fixing=basis)
+
+    def solve(self, fixed_cols=(), fixed_vals=()):
+        if self.basis is None:
+            return self.solver.solve(fixed_cols, fixed_vals)
+        try:
+            return self.basis @ self.solver.solve(fixed_cols, fixed_vals)
+        except RuntimeError:  # SuperLU: a singular factor
+            self.basis, self.solver = None, self._constrained()
+            return self.solver.solve(fixed_cols, fixed_vals)
+
+    def rewind(self):
+        """Forget the values fixed since the first solve (see :meth:`ConstrainedSolver.rewind`)."""
+        self.solver.rewind()
+
+    def _constrained(self):
+        return ConstrainedSolver(self.A, self.C, self.b, np.zeros(self.C.shape[0]), regularizer(self.A))
+
+    def violation(self, x, fixed_cols=(), fixed_vals=()):
+        """Largest violation of C x = 0 and of the fixed values by x."""
+        worst = np.abs(self.C @ x).max(initial=0.0)
+        if len(fixed_cols):
+            worst = max(worst, np.abs(x[list(fixed_cols)] - np.asarray(fixed_vals, dtype=float)).max())
+        return float(worst)
+
+
+def solve_for(A, C, b, x, free, reg):
+    """x ((n,) float64) with the variables ``free`` ((k,) int64) solved again for
+    min y^T A y / 2 - b^T y subject to C y = 0, every other variable held at its value."""
+    is_free = np.zeros(len(x), dtype=bool)
+    is_free[free] = True
+    A_rows = A[free]
+    C = sp.csc_matrix(C)
+    C_free, C_held = C[:, free], C[:, ~is_free]
+    rows = np.flatnonzero(np.diff(C_free.tocsr().indptr) > 0)
+    system = ConstrainedSolver(A_rows[:, free], C_free[rows], b[free] - A_rows[:, ~is_free] @ x[~is_free],
+                               -(C_held[rows] @ x[~is_free]), reg)
+    x = x.copy()
+    x[free] = system.solve()
+    return x

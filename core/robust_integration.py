@@ -1,0 +1,115 @@
+"""Seamless integration that falls back rather than fails: the one policy the quad
+remesher and the Parameterize operator share.
+
+Rounding is discrete, and an integration can miss what it was asked for: singularities
+off the grid, boundary vertices off their isolines, folds left. Rounded again one value at
+a time (greedy, slower), the integers often succeed where the batch's did not (another
+order of choices); the factorization is reused for that (:class:`SeamlessIntegrator`).
+Where rounding the singular values fails outright, the integration keeps the integer
+jumps only, and where the boundary cannot be put on isolines, it lets the boundary go.
+
+Example: the torus' field, integrated with its cones on the grid
+
+>>> import numpy as np
+>>> from core import CartesianField, FaceTangentBundle, TriMesh, read_mesh, read_raw_field
+>>> from core.robust_integration import robust_seamless_integration
+>>> torus = read_mesh("../shared/data/torus.obj")
+>>> mesh = TriMesh(torus.V, torus.F)
+>>> field = CartesianField.from_extrinsic(FaceTangentBundle(mesh), read_raw_field("../shared/data/torus.rawfield")[1])
+>>> found = robust_seamless_integration(field, scale=0.1 / np.mean(mesh.face_areas) ** 0.5, round_singularities=True)
+>>> found.round_singularities, found.integration.unrounded_singularities, found.integration.flipped
+(True, 0, 0)
+"""
+
+from dataclasses import dataclass
+
+from .errors import DirectionalError
+from .seamless import SeamlessIntegrator
+
+
+@dataclass(frozen=True, eq=False)
+class RobustIntegration:
+    """What :func:`robust_seamless_integration` found.
+
+    Attributes
+    ----------
+    integration : SeamlessIntegration
+    round_singularities : bool
+        Whether the singular values were rounded (as asked, or not after a failure).
+    boundary_isolines : bool
+        Whether the boundary was put on isolines (as asked, or not after a failure).
+    rounding : str
+        The rounding of the result kept: "batch" or "greedy".
+    """
+
+    integration: object
+    round_singularities: bool
+    boundary_isolines: bool
+    rounding: str
+
+
+def _faults(integration, injective):
+    """(values off the grid or their isoline, folds if fold-overs were to be removed)."""
+    return (integration.unrounded_singularities + integration.unrounded_boundary,
+            integration.flipped if injective else 0)
+
+
+def robust_seamless_integration(field, scale=1.0, round_singularities=False, boundary_isolines=False,
+                                injective=False, progress=None, **options):
+    """A seamless integration of the field, with the fallbacks that rounding needs.
+
+    Settings are tried in turn: as asked; then without rounding the singular values;
+    then without the boundary on isolines, each only where it was asked. Under each, the
+    batch rounding comes first; where it fails or misses what was asked (singularities
+    off the grid, boundary vertices off their isolines, folds with ``injective``), the
+    values are rounded again one at a time with the same factorization, and the result
+    with fewer faults (first those off the grid, then folds; batch where they tie) is
+    kept.
+
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+    scale : float
+    round_singularities, boundary_isolines, injective : bool
+        As in :class:`SeamlessIntegrator`.
+    progress : callable(fraction, text), optional
+        Called during untangling.
+    **options
+        The other settings of :class:`SeamlessIntegrator` (``integral``, ``reduction``,
+        ``groups``, ``lengths``, ``density``) and ``reround`` of its ``integrate``.
+
+    Returns
+    -------
+    RobustIntegration
+
+    Raises
+    ------
+    DirectionalError
+        The last setting's error, where every setting fails.
+    """
+    reround = options.pop("reround", True)
+    settings = [(round_singularities, boundary_isolines)]
+    if round_singularities:
+        settings.append((False, boundary_isolines))
+    if boundary_isolines:
+        settings.append((False, False))
+    error = None
+    for singular, on_isolines in settings:
+        try:
+            integrator = SeamlessIntegrator(field, scale, round_singularities=singular, injective=injective,
+                                            boundary_isolines=on_isolines, **options)
+        except DirectionalError as failure:
+            error = failure
+            continue
+        found = {}
+        for rounding in ("batch", "greedy"):
+            if found and (not integrator.integral or _faults(found["batch"], injective) == (0, 0)):
+                break
+            try:
+                found[rounding] = integrator.integrate(rounding, reround, progress)
+            except DirectionalError as failure:
+                error = failure
+        if found:
+            rounding = min(found, key=lambda r: _faults(found[r], injective))  # batch where they tie
+            return RobustIntegration(found[rounding], singular, on_isolines, rounding)
+    raise error
