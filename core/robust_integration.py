@@ -8,15 +8,17 @@ order of choices); the factorization is reused for that (:class:`SeamlessIntegra
 Where rounding the singular values fails outright, the integration keeps the integer
 jumps only, and where the boundary cannot be put on isolines, it lets the boundary go.
 
-Example: the torus' field, integrated with its cones on the grid
+Example: the torus' smoothest cross field, integrated with its cones on the grid and
+without folds
 
 >>> import numpy as np
->>> from core import CartesianField, FaceTangentBundle, TriMesh, read_mesh, read_raw_field
+>>> from core import FaceTangentBundle, TriMesh, power_field, principal_matching, read_mesh, split_cones
 >>> from core.robust_integration import robust_seamless_integration
 >>> torus = read_mesh("../shared/data/torus.obj")
 >>> mesh = TriMesh(torus.V, torus.F)
->>> field = CartesianField.from_extrinsic(FaceTangentBundle(mesh), read_raw_field("../shared/data/torus.rawfield")[1])
->>> found = robust_seamless_integration(field, scale=0.1 / np.mean(mesh.face_areas) ** 0.5, round_singularities=True)
+>>> field = split_cones(principal_matching(power_field(FaceTangentBundle(mesh), 4).to_raw()))
+>>> spacing = 4 * np.linalg.norm(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], axis=1).mean()
+>>> found = robust_seamless_integration(field, 1 / spacing, round_singularities=True, injective=True)
 >>> found.round_singularities, found.integration.unrounded_singularities, found.integration.flipped
 (True, 0, 0)
 """
