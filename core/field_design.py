@@ -221,7 +221,7 @@ def design_field(bundle, method, N=4, faces=(), directions=None, hard=True, weig
         raise SettingsError(f"{method.title()} fields are 2^2 fields: set N to 4.")
     if symmetry is not None:
         if method != "power":
-            raise SettingsError("Mirror symmetry is available with the power-field method.")
+            raise SettingsError("Mirror symmetry is available with the Power Field method.")
         if curvature_weight > 0 or (len(faces) and not hard):
             raise SettingsError("Mirror symmetry works with exact constraints and no curvature alignment.")
         mirror = mirror_plane(bundle, symmetry, groups=groups)
