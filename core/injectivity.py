@@ -344,12 +344,12 @@ def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, mar
             H = H + sp.csr_matrix((H_vals.ravel(), (np.repeat(ia, 6, axis=1).ravel(), np.tile(ia, (1, 6)).ravel())),
                                   shape=(z.size, z.size))
         H = H.tocsr()
-        try:
-            solver = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), regularizer(H))
+        try:  # the solver factorizes at its first solve
+            solution = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), regularizer(H)).solve()
         except RuntimeError:  # an exactly singular factorization: no step (see line_search)
             return np.full(len(y), np.nan)
         full = np.zeros(len(y))
-        full[z] = onto_constraints(solver.solve())
+        full[z] = onto_constraints(solution)
         return full
 
     def line_search(y, direction, term, w):

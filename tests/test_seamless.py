@@ -610,3 +610,17 @@ def test_a_solver_rewound_solves_as_a_new_one():
     fresh = ConstrainedSolver(A, C, b, np.zeros(0), regularizer(A), max_pending=3)
     for x, y in zip(solutions(solver), solutions(fresh)):
         np.testing.assert_array_equal(x, y)
+
+
+def test_a_singular_untangling_step_is_no_step_not_a_scipy_error():
+    # the vase's boundary-aligned field at 2 mean edges: one untangling region's Newton
+    # system factorizes exactly singular; SuperLU's RuntimeError escaped the core
+    mesh = load_mesh("vase.off")
+    bundle = core.FaceTangentBundle(mesh)
+    exact = mesh.is_boundary_edge | core.sharp_edges(mesh, np.radians(40))
+    field = core.power_field(bundle, 4, *core.edge_constraints(mesh, exact))
+    edge = float(np.linalg.norm(mesh.V[mesh.EV[:, 1]] - mesh.V[mesh.EV[:, 0]], axis=1).mean())
+    matched = core.split_cones(core.principal_matching(field.to_raw()), cancel_within=edge)
+    result = core.seamless_integration(matched, scale=1 / (2 * edge), injective=True, boundary_isolines=True)
+    assert seam_residuals(result, matched)[0] < 1e-9
+    assert np.allclose(result.translations, np.rint(result.translations), atol=1e-9)
