@@ -10,8 +10,12 @@ across choices (the values fixed since enter through a Schur complement).
 import numpy as np
 import scipy.sparse as sp
 
+from scipy.spatial import cKDTree
+
 from .elimination import null_space_basis
 from .linear_solvers import ConstrainedSolver, regularizer
+
+_REROUNDINGS = 8  # second roundings tried at most
 
 
 def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None, sides=None,
@@ -279,3 +283,94 @@ def solve_for(A, C, b, x, free, reg):
     x = x.copy()
     x[free] = system.solve()
     return x
+
+
+def rounding_stages(cut, cones, conditions, boundary, boundary_vars, x, scale):
+    """What the rounding fixes, stage by stage, and the guards on its choices (see
+    :func:`round_to_integers`): (stages, apart, pinned, sides, (s,) int64 the variables
+    of the ``cones``' cut copies). The singular values (of ``cones``, None: not rounded)
+    and the boundary's go first: (I - Q) f = tau makes them half-integral for some
+    integer translations, so rounding them last could contradict the rounded
+    translations. x is the first solution; isolines are about ``1 / scale`` apart."""
+    n = conditions.n
+    singular_vars = np.zeros(0, dtype=np.int64)
+    apart = pinned = sides = None
+    if cones is not None:
+        singular = np.flatnonzero(np.isin(cut.to_original, cones))
+        singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
+    stages = [np.unique(np.r_[singular_vars, boundary_vars])] if cones is not None or boundary_vars.size else []
+    stages.append(conditions.translation_variables)
+    if cones is not None:
+        apart = _nearby_singular_pairs(cut, cones, 1.5 / scale, n)
+        if n >= 2:
+            corners = cut.F[np.isin(cut.to_original[cut.F], cones).all(axis=1)]
+            pinned = corners[:, :, None] * n + np.arange(2)
+        if len(boundary):
+            sides = _inner_side(cut, singular_vars, boundary, x, n, 3.0 / scale)
+    return stages, apart, pinned, sides, singular_vars
+
+
+def rerounding_choices(mesh, cut, cut_edges, n, n_f_vars, solved, rounded, folded):
+    """Second choices for the translations next to the folded faces, cheapest first, and
+    the variables to round again with them: ([(variable, value)], at most
+    ``_REROUNDINGS``; set of int).
+
+    Next to them are the vertices of the faces within a ring of the folded ones ((nF,)
+    bool) and the cut edges with an end there. Each of these edges' translations is
+    offered at the integers on either side of its rounded value, at the cost of their
+    distance to its solved value (x of the first solve, ``solved``, against the rounded
+    map's x, ``rounded``; (m,) float64, translation i of cut edge e at
+    ``n_f_vars + e * n + i``); translations tied along a seam have equal solved values,
+    and each is offered once. Rounded again are these translations and the values at
+    these vertices.
+    """
+    near = np.zeros(mesh.n_vertices, dtype=bool)
+    near[mesh.F[folded].ravel()] = True
+    near[mesh.F[near[mesh.F].any(axis=1)].ravel()] = True
+    edges = np.flatnonzero(near[mesh.EV[cut_edges]].any(axis=1))
+    variables = (n_f_vars + edges[:, None] * n + np.arange(n)).ravel()
+    copies = np.flatnonzero(near[cut.to_original])
+    released = set(variables.tolist()) | set((copies[:, None] * n + np.arange(n)).ravel().tolist())
+    choices = {}
+    for c in variables.tolist():
+        for value in np.rint(rounded[c]) + np.array([-1.0, 1.0]):
+            # translations tied along a seam: one function, one solved value, one choice
+            key = (c % n, round(float(solved[c]), 9), float(value))
+            choices.setdefault(key, (abs(value - solved[c]), c, float(value)))
+    ranked = sorted(choices.values())
+    return [(c, value) for _, c, value in ranked[:_REROUNDINGS]], released
+
+
+def _inner_side(cut, singular_vars, boundary, x, n, distance):
+    """(a, b, sign) for ``round_to_integers``: the value a of a singular vertex near a
+    boundary isoline (closer than ``distance``, and in the same chart: the solution x
+    places them less than 3 units apart) against the isoline's value b, and the side of
+    it the singular vertex is on in x."""
+    singular = np.unique(singular_vars // n)
+    ends = np.unique(np.r_[boundary[:, [0, 2]], boundary[:, [1, 2]]], axis=0)
+    if singular.size == 0 or ends.size == 0:
+        return None
+    near = cKDTree(cut.V[ends[:, 0]]).query_ball_point(cut.V[singular], distance)
+    pairs = np.array([(w, k) for w, ks in zip(singular, near) for k in ks], dtype=np.int64).reshape(-1, 2)
+    w, (b, i) = pairs[:, 0], ends[pairs[:, 1]].T
+    same_chart = np.all(np.abs(x[w[:, None] * n + np.arange(n)] - x[b[:, None] * n + np.arange(n)]) < 3, axis=1)
+    a, b = (w * n + i)[same_chart], (b * n + i)[same_chart]
+    return a, b, np.sign(x[a] - x[b])
+
+
+def _nearby_singular_pairs(cut, singular_vertices, distance, n):
+    """Variable blocks ((k, n), (k, n)) of cut copies of distinct singular vertices that
+    share a face, or lie closer than ``distance`` on the surface (straight-line distance
+    of the original vertices)."""
+    is_copy = np.isin(cut.to_original, singular_vertices)
+    copies = np.flatnonzero(is_copy)
+    if copies.size < 2:
+        return None
+    pairs = copies[cKDTree(cut.V[copies]).query_pairs(distance, output_type="ndarray")].reshape(-1, 2)
+    sides = np.concatenate([cut.F[:, [0, 1]], cut.F[:, [1, 2]], cut.F[:, [2, 0]]])
+    pairs = np.unique(np.sort(np.r_[pairs, sides[is_copy[sides].all(axis=1)]], axis=1), axis=0)
+    pairs = pairs[cut.to_original[pairs[:, 0]] != cut.to_original[pairs[:, 1]]]
+    if len(pairs) == 0:
+        return None
+    a, b = pairs[:, 0], pairs[:, 1]
+    return a[:, None] * n + np.arange(n), b[:, None] * n + np.arange(n)

@@ -25,6 +25,8 @@ without folds
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .errors import DirectionalError
 from .seamless import SeamlessIntegrator
 
@@ -42,12 +44,25 @@ class RobustIntegration:
         Whether the boundary was put on isolines (as asked, or not after a failure).
     rounding : str
         The rounding of the result kept: "batch" or "greedy".
+    off_grid : int
+        Singular vertices whose values are not all integers, where their rounding was
+        asked (whether or not it was kept); 0 otherwise.
     """
 
     integration: object
     round_singularities: bool
     boundary_isolines: bool
     rounding: str
+    off_grid: int = 0
+
+
+def _off_grid(integration, cones):
+    """Vertices among ``cones`` ((s,) int64) whose function values are not all integers."""
+    cut = integration.cut
+    singular = np.isin(cut.to_original, cones)
+    values = integration.functions[singular]
+    off = np.abs(values - np.rint(values)).max(axis=1, initial=0) > 1e-6
+    return len(np.unique(cut.to_original[singular][off]))
 
 
 def _faults(integration, injective):
@@ -113,5 +128,10 @@ def robust_seamless_integration(field, scale=1.0, round_singularities=False, bou
                 error = failure
         if found:
             rounding = min(found, key=lambda r: _faults(found[r], injective))  # batch where they tie
-            return RobustIntegration(found[rounding], singular, on_isolines, rounding)
+            result = found[rounding]
+            off_grid = 0
+            if round_singularities:
+                off_grid = (result.unrounded_singularities if singular
+                            else _off_grid(result, integrator.matched.sing_local_cycles))
+            return RobustIntegration(result, singular, on_isolines, rounding, off_grid)
     raise error

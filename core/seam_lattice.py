@@ -52,6 +52,10 @@ class SeamConditions:
         The transition of every cut edge (integer unimodular for integer lattices).
     to_original : (nVc,) int64
         The original vertex of every cut vertex.
+    cut_edges : (n_cut_edges,) int64
+        The original inner edges along the cut.
+    matching : (n_cut_edges,) int64
+        The combed matching of every cut edge (face EF0 -> EF1), modulo N.
     """
 
     n: int
@@ -63,6 +67,8 @@ class SeamConditions:
     edge: np.ndarray
     Q_edge: np.ndarray
     to_original: np.ndarray
+    cut_edges: np.ndarray
+    matching: np.ndarray
 
     @property
     def translation_variables(self):

@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 from .combing import combing, cut_mesh_with_singularities, nearest_to_centroids
 from .errors import FieldError, SettingsError, UnsupportedError
 from .injectivity import branch_vertices, face_gradients, not_injective, untangle
-from .integer_rounding import SeamSystem, round_to_integers, solve_for
+from .integer_rounding import SeamSystem, rerounding_choices, round_to_integers, rounding_stages, solve_for
 from .linear_solvers import regularizer
 from .seam_lattice import SeamConditions, seam_basis, seam_lattice
 from .matching import principal_matching
@@ -31,7 +31,6 @@ _STIFF_RADIUS = 0.5  # grid spacings around a cone whose fan turns wrongly after
 _STIFFNESS = 100.0  # their weight in the fitting energy, against 1 elsewhere
 _LOCAL_RADIUS = 6.0  # grid spacings around them within which the map is then solved again
 _REROUNDED_FOLDS = 8  # faces left folded up to which the translations next to them are rounded again
-_REROUNDINGS = 8  # second roundings tried at most
 # a second rounding whose map folds over more than _FOLD_GROWTH times the first one's faces
 # plus _FOLD_SLACK before untangling is not untangled (it would cost many untanglings)
 _FOLD_GROWTH = 2
@@ -105,6 +104,95 @@ def _cyclic_shift(N, m):
     P = np.zeros((N, N))
     P[np.arange(N), (np.arange(N) + m) % N] = 1.0
     return P
+
+
+def _target_gradients(combed, scale, lengths, density):
+    """(2 nF, N) float64 the target gradients of the N functions, rows 2f and 2f + 1 the two
+    coordinates in face f: the combed field's vectors at length ``scale`` (with
+    ``lengths``, at their own lengths relative to their mean), times the density."""
+    bundle, N = combed.bundle, combed.N
+    nF = bundle.mesh.n_faces
+    raw = combed.raw
+    length = np.abs(raw)
+    if lengths:
+        mean = np.sqrt(np.sum(bundle.masses[:, None] * length ** 2) / (N * bundle.masses.sum()))
+        target = scale * raw / mean
+    else:
+        target = scale * np.divide(raw, length, out=np.zeros_like(raw), where=length > 0)
+    if density is not None:
+        density = np.asarray(density, dtype=np.float64).ravel()
+        if density.shape != (nF,) or np.any(~np.isfinite(density)) or np.any(density <= 0):
+            raise FieldError(f"The density needs one positive value per face ({nF}).")
+        target = target * density[:, None]
+    interleaved = np.empty((2 * nF, N))
+    interleaved[0::2], interleaved[1::2] = target.real, target.imag
+    return interleaved
+
+
+def _seam_conditions(combed, cut, U):
+    """SeamConditions of a combed field (seams on the cut) and a reduction U ((N, n)):
+    the transition ``Q_m = U^+ P_m U`` of every cut edge's matching m, checked to commute
+    with the reduction."""
+    bundle, N, n = combed.bundle, combed.N, U.shape[1]
+    mesh = bundle.mesh
+    U_pinv = np.linalg.pinv(U)
+    edge_to_adj = np.full(mesh.n_edges, -1, dtype=np.int64)
+    edge_to_adj[bundle.inner_edges] = np.arange(len(bundle.inner_edges))
+    cut_edges = np.flatnonzero(cut.cut_edges)
+    f_face, g_face = mesh.EF[cut_edges, 0], mesh.EF[cut_edges, 1]
+    m = combed.matching[edge_to_adj[cut_edges]] % N
+    k_cut = len(cut_edges)
+    shifts, which = np.unique(m, return_inverse=True)
+    Qs = []
+    for mm in shifts:
+        P = _cyclic_shift(N, int(mm))
+        Q = U_pinv @ P @ U
+        if np.abs(P @ U - U @ Q).max() > 1e-9:
+            raise FieldError(f"The linear reduction does not commute with a shift by {mm}; it cannot be "
+                             "integrated across this field's seams.")
+        Qs.append(Q)
+    Q_edge = np.asarray(Qs).reshape(-1, n, n)[which.ravel()] if k_cut else np.zeros((0, n, n))
+    ends = []  # (vertex, wf, wg): f(wf) = Q_e f(wg) - tau_e at both ends of every cut edge
+    for end in (0, 1):
+        p = mesh.EV[cut_edges, end]
+        wf = cut.F[f_face, np.argmax(mesh.F[f_face] == p[:, None], axis=1)]
+        wg = cut.F[g_face, np.argmax(mesh.F[g_face] == p[:, None], axis=1)]
+        ends.append((p, wf, wg))
+    vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
+    end_edge = np.r_[np.arange(k_cut), np.arange(k_cut)]  # the cut edge of every seam condition
+    return SeamConditions(n, k_cut, len(cut.V) * n, vertex, wf, wg, end_edge, Q_edge, cut.to_original, cut_edges,
+                          m.astype(np.int64))
+
+
+def _constraint_matrix(conditions, gauge, boundary):
+    """(r, n_vars) csr float64 C of the linear constraints C x = 0: the seam conditions
+    ``sum_j Q[i, j] f_j(wg) - f_i(wf) - tau_i = 0`` (row ``c n + i`` for condition c), the
+    gauge (every function 0 at the cut vertices ``gauge``), and the boundary isolines
+    (rows (wa, wb, i) of ``boundary``: f_i(wa) = f_i(wb))."""
+    n, k_cut, n_f_vars = conditions.n, conditions.n_cut_edges, conditions.first_translation
+    rows, cols, vals = [], [], []
+    r = 0
+    for end in (0, 1):
+        wf, wg = conditions.wf[end * k_cut:(end + 1) * k_cut], conditions.wg[end * k_cut:(end + 1) * k_cut]
+        for i in range(n):
+            row_ids = r + np.arange(k_cut) * n + i
+            for j in range(n):
+                q = conditions.Q_edge[:, i, j]
+                nz = q != 0
+                rows.append(row_ids[nz]); cols.append(wg[nz] * n + j); vals.append(q[nz])
+            rows.append(row_ids); cols.append(wf * n + i); vals.append(-np.ones(k_cut))
+            rows.append(row_ids); cols.append(n_f_vars + np.arange(k_cut) * n + i); vals.append(-np.ones(k_cut))
+        r += k_cut * n
+    for w in gauge:
+        for i in range(n):
+            rows.append([r]); cols.append([w * n + i]); vals.append([1.0]); r += 1
+    q = len(boundary)
+    rows += [r + np.arange(q), r + np.arange(q)]
+    cols += [boundary[:, 0] * n + boundary[:, 2], boundary[:, 1] * n + boundary[:, 2]]
+    vals += [np.ones(q), -np.ones(q)]
+    r += q
+    n_vars = n_f_vars + k_cut * n
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_vars))
 
 
 class SeamlessIntegrator:
@@ -188,87 +276,27 @@ class SeamlessIntegrator:
             raise FieldError("Internal error: a seam of the combed field lies off the cut.")
         nVc, nF = len(cut.V), mesh.n_faces
 
-        raw = combed.raw
-        length = np.abs(raw)
-        if lengths:
-            mean = np.sqrt(np.sum(bundle.masses[:, None] * length ** 2) / (N * bundle.masses.sum()))
-            target = scale * raw / mean
-        else:
-            target = scale * np.divide(raw, length, out=np.zeros_like(raw), where=length > 0)
-        if density is not None:
-            density = np.asarray(density, dtype=np.float64).ravel()
-            if density.shape != (nF,) or np.any(~np.isfinite(density)) or np.any(density <= 0):
-                raise FieldError(f"The density needs one positive value per face ({nF}).")
-            target = target * density[:, None]
+        interleaved = _target_gradients(combed, scale, lengths, density)
         G = bundle.gradient_matrix(cut.F, nVc)  # the cut faces are the faces, with their corners renumbered
-        interleaved = np.empty((2 * nF, N))
-        interleaved[0::2], interleaved[1::2] = target.real, target.imag
-
-        # seam constraints along every inner cut edge
-        edge_to_adj = np.full(mesh.n_edges, -1, dtype=np.int64)
-        edge_to_adj[bundle.inner_edges] = np.arange(len(bundle.inner_edges))
-        cut_edges = np.flatnonzero(cut.cut_edges)
-        f_face, g_face = mesh.EF[cut_edges, 0], mesh.EF[cut_edges, 1]
-        m = combed.matching[edge_to_adj[cut_edges]] % N
-        k_cut = len(cut_edges)
-        n_f_vars = nVc * n
-        n_vars = n_f_vars + k_cut * n
-        rows, cols, vals = [], [], []
-        r = 0
-        shifts, which = np.unique(m, return_inverse=True)
-        Qs = []
-        for mm in shifts:
-            P = _cyclic_shift(N, int(mm))
-            Q = U_pinv @ P @ U
-            if np.abs(P @ U - U @ Q).max() > 1e-9:
-                raise FieldError(f"The linear reduction does not commute with a shift by {mm}; it cannot be "
-                                 "integrated across this field's seams.")
-            Qs.append(Q)
-        Q_edge = np.asarray(Qs).reshape(-1, n, n)[which.ravel()] if k_cut else np.zeros((0, n, n))
-        ends = []  # (vertex, wf, wg): f(wf) = Q_e f(wg) - tau_e at both ends of every cut edge
-        for end in (0, 1):
-            p = mesh.EV[cut_edges, end]
-            wf = cut.F[f_face, np.argmax(mesh.F[f_face] == p[:, None], axis=1)]
-            wg = cut.F[g_face, np.argmax(mesh.F[g_face] == p[:, None], axis=1)]
-            ends.append((p, wf, wg))
-            for i in range(n):
-                # sum_j Q[i, j] f_j(wg) - f_i(wf) - tau_i = 0
-                row_ids = r + np.arange(k_cut) * n + i
-                for j in range(n):
-                    q = Q_edge[:, i, j]
-                    nz = q != 0
-                    rows.append(row_ids[nz]); cols.append(wg[nz] * n + j); vals.append(q[nz])
-                rows.append(row_ids); cols.append(wf * n + i); vals.append(-np.ones(k_cut))
-                rows.append(row_ids); cols.append(n_f_vars + np.arange(k_cut) * n + i); vals.append(-np.ones(k_cut))
-            r += k_cut * n
+        conditions = _seam_conditions(combed, cut, U)
+        cut_edges, k_cut, n_f_vars = conditions.cut_edges, conditions.n_cut_edges, conditions.first_translation
         gauge = _gauge_vertices(mesh, cut, matched.sing_local_cycles if integral and round_singularities else ())
-        for w in gauge:
-            for i in range(n):
-                rows.append([r]); cols.append([w * n + i]); vals.append([1.0]); r += 1
         gradients = interleaved @ U_pinv.T  # (2 nF, n) target gradients of the independent functions
         boundary = np.zeros((0, 3), dtype=np.int64)
         if boundary_isolines and integral:
             boundary = _boundary_isolines(mesh, bundle, cut, gradients)
-            q = len(boundary)
-            rows += [r + np.arange(q), r + np.arange(q)]
-            cols += [boundary[:, 0] * n + boundary[:, 2], boundary[:, 1] * n + boundary[:, 2]]
-            vals += [np.ones(q), -np.ones(q)]
-            r += q
-        base_C = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r, n_vars))
+        base_C = _constraint_matrix(conditions, gauge, boundary)
 
+        # what the fitting energy and the lattice are built from, here and when rounding
         self.G, self.U, self.interleaved, self.k_cut, self.n = G, U, interleaved, k_cut, n
+        self.conditions, self.gauge, self.boundary = conditions, gauge, boundary
         A_full, b_full, _ = self._fitting(bundle.masses)
 
-        vertex, wf, wg = (np.concatenate(parts) for parts in zip(*ends))
-        end_edge = np.r_[np.arange(k_cut), np.arange(k_cut)]  # the cut edge of every seam condition
-        conditions = SeamConditions(n, k_cut, n_f_vars, vertex, wf, wg, end_edge, Q_edge, cut.to_original)
         basis = seam_basis(conditions)
-        singular_vars = np.zeros(0, dtype=np.int64)
         boundary_vars = np.unique(np.r_[boundary[:, 0], boundary[:, 1]] * n + np.r_[boundary[:, 2], boundary[:, 2]])
         on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
 
-        self.conditions, self.gauge, self.boundary, self.boundary_vars = conditions, gauge, boundary, boundary_vars
-        self.on_grid = on_grid
+        self.boundary_vars, self.on_grid = boundary_vars, on_grid
 
         def solved():
             system = SeamSystem(A_full, base_C, b_full, basis)
@@ -279,31 +307,19 @@ class SeamlessIntegrator:
             first_solve = pool.submit(solved)
             lattice = self._lattice_for(on_grid) if integral else None
             system, x = first_solve.result()
+        singular_vars = np.zeros(0, dtype=np.int64)
         stages, apart, pinned, sides = [], None, None, None
         if integral:
-            # Singular values first: (I - Q) f = tau makes them half-integral for some integer
-            # translations, so rounding them last could contradict the rounded translations.
-            if round_singularities:
-                singular = np.flatnonzero(np.isin(cut.to_original, matched.sing_local_cycles))
-                singular_vars = (singular[:, None] * n + np.arange(n)).ravel()
-            if round_singularities or boundary_vars.size:
-                stages.append(np.unique(np.r_[singular_vars, boundary_vars]))
-            stages.append(n_f_vars + np.arange(k_cut * n))
-            if round_singularities:
-                apart = _nearby_singular_pairs(cut, matched.sing_local_cycles, 1.5 / scale, n)
-                if n >= 2:
-                    corners = cut.F[np.isin(cut.to_original[cut.F], matched.sing_local_cycles).all(axis=1)]
-                    pinned = corners[:, :, None] * n + np.arange(2)
-            if round_singularities and len(boundary):
-                sides = _inner_side(cut, singular_vars, boundary, x, n, 3.0 / scale)
-
+            stages, apart, pinned, sides, singular_vars = rounding_stages(
+                cut, matched.sing_local_cycles if round_singularities else None, conditions, boundary, boundary_vars,
+                x, scale)
         gx = gy = winding = None
         if n >= 2:
             gx, gy = face_gradients(G, cut.F)
-            winding = (mesh.F, _turning_angles(mesh, cut, matched.sing_local_cycles, matched.sing_indices, N, Q_edge))
-        self.field, self.bundle, self.mesh, self.matched, self.cut = field, bundle, mesh, matched, cut
-        self.cut_edges, self.cut_matching = cut_edges, m.astype(np.int64)
-        self.N, self.nVc, self.nF, self.n_f_vars, self.scale = N, nVc, nF, n_f_vars, scale
+            winding = (mesh.F, _turning_angles(mesh, cut, matched.sing_local_cycles, matched.sing_indices, N,
+                                               conditions.Q_edge))
+        self.bundle, self.mesh, self.matched, self.cut, self.cut_edges = bundle, mesh, matched, cut, cut_edges
+        self.nVc, self.nF, self.n_f_vars, self.scale = nVc, nF, n_f_vars, scale
         self.integral, self.round_singularities, self.injective = bool(integral), round_singularities, injective
         self.A_full, self.b_full, self.base_C, self.gradients = A_full, b_full, base_C, gradients
         self.system, self.solved_x, self.lattice = system, x, lattice
@@ -431,7 +447,7 @@ class SeamlessIntegrator:
             # The integers can leave no fold-free map at all (a translation rounded by half a
             # grid spacing next to a cone): round again (see ``reround``); the choices away
             # from the folds are fixed again in one solve.
-            choices, released = _rerounding_choices(self.mesh, self.cut, self.cut_edges, n, n_f_vars, self.solved_x,
+            choices, released = rerounding_choices(self.mesh, self.cut, self.cut_edges, n, n_f_vars, self.solved_x,
                                                     x, left)
             kept = [(c, float(np.rint(x[c]))) for c in fixed if c not in released]
             budget = solves + extra
@@ -467,7 +483,7 @@ class SeamlessIntegrator:
             return len(np.unique(cut.to_original[off // n]))
 
         flipped = int(not_injective(self.gx, self.gy, f[cut.F][:, :, :2], self.winding).sum()) if n >= 2 else 0
-        return SeamlessIntegration(cut, self.U, f, self.cut_edges, self.cut_matching, tau, self.integral, energy,
+        return SeamlessIntegration(cut, self.U, f, self.cut_edges, self.conditions.matching, tau, self.integral, energy,
                                    solves, off_grid(self.singular_vars), flipped, off_grid(self.boundary_vars))
 
 
@@ -488,37 +504,6 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     integrator = SeamlessIntegrator(field, scale, integral, round_singularities, reduction, groups, lengths, density,
                                     injective, boundary_isolines)
     return integrator.integrate(rounding, reround, progress)
-
-
-def _rerounding_choices(mesh, cut, cut_edges, n, n_f_vars, solved, rounded, folded):
-    """Second choices for the translations next to the folded faces, cheapest first, and
-    the variables to round again with them: ([(variable, value)], at most
-    ``_REROUNDINGS``; set of int).
-
-    Next to them are the vertices of the faces within a ring of the folded ones ((nF,)
-    bool) and the cut edges with an end there. Each of these edges' translations is
-    offered at the integers on either side of its rounded value, at the cost of their
-    distance to its solved value (x of the first solve, ``solved``, against the rounded
-    map's x, ``rounded``; (m,) float64, translation i of cut edge e at
-    ``n_f_vars + e * n + i``); translations tied along a seam have equal solved values,
-    and each is offered once. Rounded again are these translations and the values at
-    these vertices.
-    """
-    near = np.zeros(mesh.n_vertices, dtype=bool)
-    near[mesh.F[folded].ravel()] = True
-    near[mesh.F[near[mesh.F].any(axis=1)].ravel()] = True
-    edges = np.flatnonzero(near[mesh.EV[cut_edges]].any(axis=1))
-    variables = (n_f_vars + edges[:, None] * n + np.arange(n)).ravel()
-    copies = np.flatnonzero(near[cut.to_original])
-    released = set(variables.tolist()) | set((copies[:, None] * n + np.arange(n)).ravel().tolist())
-    choices = {}
-    for c in variables.tolist():
-        for value in np.rint(rounded[c]) + np.array([-1.0, 1.0]):
-            # translations tied along a seam: one function, one solved value, one choice
-            key = (c % n, round(float(solved[c]), 9), float(value))
-            choices.setdefault(key, (abs(value - solved[c]), c, float(value)))
-    ranked = sorted(choices.values())
-    return [(c, value) for _, c, value in ranked[:_REROUNDINGS]], released
 
 
 def _gauge_vertices(mesh, cut, cones):
@@ -561,23 +546,6 @@ def _boundary_isolines(mesh, bundle, cut, gradients, tolerance=np.radians(30)):
     return np.c_[wa, wb, i][keep].astype(np.int64)
 
 
-def _inner_side(cut, singular_vars, boundary, x, n, distance):
-    """(a, b, sign) for ``round_to_integers``: the value a of a singular vertex near a
-    boundary isoline (closer than ``distance``, and in the same chart: the solution x
-    places them less than 3 units apart) against the isoline's value b, and the side of
-    it the singular vertex is on in x."""
-    singular = np.unique(singular_vars // n)
-    ends = np.unique(np.r_[boundary[:, [0, 2]], boundary[:, [1, 2]]], axis=0)
-    if singular.size == 0 or ends.size == 0:
-        return None
-    near = cKDTree(cut.V[ends[:, 0]]).query_ball_point(cut.V[singular], distance)
-    pairs = np.array([(w, k) for w, ks in zip(singular, near) for k in ks], dtype=np.int64).reshape(-1, 2)
-    w, (b, i) = pairs[:, 0], ends[pairs[:, 1]].T
-    same_chart = np.all(np.abs(x[w[:, None] * n + np.arange(n)] - x[b[:, None] * n + np.arange(n)]) < 3, axis=1)
-    a, b = (w * n + i)[same_chart], (b * n + i)[same_chart]
-    return a, b, np.sign(x[a] - x[b])
-
-
 def _turning_angles(mesh, cut, singular_vertices, singular_indices, N, Q_edge):
     """(nV,) float64 the angle the map (f0, f1) must turn by around every inner vertex
     (2 pi, or 2 pi (1 - k / N) at a cone of index k / N), nan where it is not checked:
@@ -595,21 +563,3 @@ def _turning_angles(mesh, cut, singular_vertices, singular_indices, N, Q_edge):
         expected[singular] = np.nan
         expected[np.bincount(cut.to_original, minlength=len(expected)) != 1] = np.nan
     return expected
-
-
-def _nearby_singular_pairs(cut, singular_vertices, distance, n):
-    """Variable blocks ((k, n), (k, n)) of cut copies of distinct singular vertices that
-    share a face, or lie closer than ``distance`` on the surface (straight-line distance
-    of the original vertices)."""
-    is_copy = np.isin(cut.to_original, singular_vertices)
-    copies = np.flatnonzero(is_copy)
-    if copies.size < 2:
-        return None
-    pairs = copies[cKDTree(cut.V[copies]).query_pairs(distance, output_type="ndarray")].reshape(-1, 2)
-    sides = np.concatenate([cut.F[:, [0, 1]], cut.F[:, [1, 2]], cut.F[:, [2, 0]]])
-    pairs = np.unique(np.sort(np.r_[pairs, sides[is_copy[sides].all(axis=1)]], axis=1), axis=0)
-    pairs = pairs[cut.to_original[pairs[:, 0]] != cut.to_original[pairs[:, 1]]]
-    if len(pairs) == 0:
-        return None
-    a, b = pairs[:, 0], pairs[:, 1]
-    return a[:, None] * n + np.arange(n), b[:, None] * n + np.arange(n)

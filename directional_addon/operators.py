@@ -492,13 +492,7 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
                                                      boundary_isolines=boundary_isolines, injective=injective,
                                                      integral=integral, groups=groups, lengths=lengths,
                                                      progress=untangling)
-            result = found.integration
-            off_grid = result.unrounded_singularities
-            if round_singularities and not found.round_singularities:
-                singular = np.isin(result.cut.to_original, core.principal_matching(field).sing_local_cycles)
-                values = result.functions[singular]
-                off = np.abs(values - np.rint(values)).max(axis=1, initial=0) > 1e-6
-                off_grid = len(np.unique(result.cut.to_original[singular][off]))
+            result, off_grid = found.integration, found.off_grid
             packed = None
             if pack:
                 import xatlas

@@ -624,3 +624,24 @@ def test_a_singular_untangling_step_is_no_step_not_a_scipy_error():
     result = core.seamless_integration(matched, scale=1 / (2 * edge), injective=True, boundary_isolines=True)
     assert seam_residuals(result, matched)[0] < 1e-9
     assert np.allclose(result.translations, np.rint(result.translations), atol=1e-9)
+
+
+def test_without_the_singular_values_rounded_the_fallback_counts_them_off_the_grid(monkeypatch):
+    # rounding the singular values is made to fail: the integration keeps integer jumps
+    # only, and says how many singularities are off the grid
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    scale = 15 / field.bundle.mesh.bounding_box_diagonal
+    real = core.SeamlessIntegrator.integrate
+
+    def failing(self, *args, **kwargs):
+        if self.round_singularities:
+            raise core.FieldError("Rounding the singular values failed.")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(core.SeamlessIntegrator, "integrate", failing)
+    found = core.robust_seamless_integration(field, scale, round_singularities=True)
+    assert not found.round_singularities and found.integration.integral
+    result = found.integration
+    values = {int(p): result.functions[result.cut.to_original == p] for p in field.sing_local_cycles}
+    off = sum(not np.allclose(v, np.rint(v), atol=1e-6) for v in values.values())
+    assert found.off_grid == off > 0
