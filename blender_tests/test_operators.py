@@ -324,6 +324,29 @@ def test_quad_remesh_makes_a_new_quad_object(core):
     assert len(_results(ob, "quad_remesh")) == 1
 
 
+def test_a_quad_dominant_result_is_written_polygon_for_polygon(extension, core):
+    """The rocker arm at 500 faces comes out quad-dominant: its polygons of every size are
+    written as the core made them, in bulk."""
+    pm = core.read_mesh(os.path.join(DATA, "rocker-arm1250.off"))
+    ob = mesh_object("rocker", pm.V, pm.faces)
+    V, T, _ = extension.directional_addon.mesh_data.read_mesh(ob, bpy.context.evaluated_depsgraph_get(),
+                                                              evaluated=True)  # as the operator reads it
+    expected = core.quad_remesh(core.TriMesh(V, T), 500, chord_tolerance=None)
+    assert not expected.pure_quad and {len(f) for f in expected.faces} != {4}
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=500, tolerance=0.0) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    me = quads.data
+    sizes = np.empty(len(me.polygons), np.int32)
+    me.polygons.foreach_get("loop_total", sizes)
+    corners = np.empty(len(me.loops), np.int32)
+    me.attributes[".corner_vert"].data.foreach_get("value", corners)
+    np.testing.assert_array_equal(sizes, [len(f) for f in expected.faces])
+    np.testing.assert_array_equal(corners, np.concatenate(expected.faces))
+    written = np.empty(3 * len(me.vertices), np.float32)
+    me.attributes["position"].data.foreach_get("vector", written)
+    np.testing.assert_allclose(written.reshape(-1, 3), expected.V, atol=1e-5 * np.ptp(V, axis=0).max())
+
+
 def test_quad_remesh_of_suzanne_is_pure_quads(core):
     """Blender's Suzanne, subdivided once: its eye holes' rims lie on isolines too."""
     ob = _suzanne(levels=1)

@@ -21,6 +21,8 @@ turn of its target T_f (``<T_f, J_f>`` is linear in the values); a double wrap m
 that somewhere. The iterate with the fewest faces left is kept.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -113,44 +115,94 @@ def jacobian_determinants(gx, gy, values):
     return a[:, 0] * b[:, 1] - b[:, 0] * a[:, 1]
 
 
-def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, margin=0.01, rings=2, max_rings=8,
-             max_iterations=40, progress=None):
+@dataclass(frozen=True, eq=False)
+class FittingEnergy:
+    """The energy a map is fitted by, ``x^T A x / 2 - b^T x``, the linear constraints
+    ``C x = C x0`` that must keep holding, and the face masses it weighs faces by.
+
+    Attributes
+    ----------
+    A : (m, m) sparse
+    b : (m,) float64
+    C : (r, m) sparse
+    masses : (nF,) float64
+    """
+
+    A: object
+    b: np.ndarray
+    C: object
+    masses: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class MapGeometry:
+    """How a map's variables lie on the cut mesh.
+
+    Attributes
+    ----------
+    F : (nF, 3) int64
+        Cut faces; ``x[w * n + i]`` is function i at cut vertex w (i < 2 are the map).
+    n : int
+        Functions per vertex (>= 2).
+    gx, gy : (nF, 3) float64
+        From :func:`face_gradients`.
+    target : (nF, 2, 2) float64
+        The target Jacobian per face (row i: gradient of f_i).
+    winding : ((nF, 3) int64, (nV,) bool or float64), optional
+        The vertex of every corner on the uncut surface and the vertices whose faces must
+        wrap once, or the angle each must turn by (:func:`branch_vertices`).
+    """
+
+    F: np.ndarray
+    n: int
+    gx: np.ndarray
+    gy: np.ndarray
+    target: np.ndarray
+    winding: tuple = None
+
+    @property
+    def var(self):
+        """(nF, 3, 2) int64 the map variables of every corner."""
+        return self.F[:, :, None] * self.n + np.arange(2)
+
+
+def untangle(energy, geometry, x, fixed, margin=0.01, rings=2, max_rings=8, max_iterations=40, progress=None):
     """Fold-free version of a constrained least-squares solution.
 
     Parameters
     ----------
-    A : (m, m) sparse, b : (m,)     the energy ``x^T A x / 2 - b^T x``.
-    C : (r, m) sparse               linear constraints ``C x = C x0`` that must keep holding.
-    x : (m,) float64                the current solution; ``x[w * n + i]`` is function i at
-                                    cut vertex w (i < 2 are the map), the rest anything.
-    fixed : (k,) int64              variables that must not change.
-    F : (nF, 3) int64               cut faces; n : int functions per vertex (>= 2).
-    gx, gy : (nF, 3) float64        from :func:`face_gradients`.
-    target : (nF, 2, 2) float64     the target Jacobian per face (row i: gradient of f_i).
-    masses : (nF,) float64          face areas.
-    winding : ((nF, 3) int64, (nV,) bool or float64), optional
-                                    the vertex of every corner and the vertices whose faces
-                                    must wrap once, or the angle each must turn by
-                                    (:func:`branch_vertices`).
-    margin : float                  the penalty pushes det above ``margin * det(target)``.
-    rings, max_rings : int          rings of faces around the folds that may move: ``rings``
-                                    first, doubled while folds are left, up to ``max_rings``.
+    energy : FittingEnergy
+    geometry : MapGeometry
+    x : (m,) float64
+        The current solution (the variables past the map's may be anything).
+    fixed : (k,) int64
+        Variables that must not change.
+    margin : float
+        The penalty pushes det above ``margin * det(target)``.
+    rings, max_rings : int
+        Rings of faces around the folds that may move: ``rings`` first, doubled while
+        folds are left, up to ``max_rings``.
+    max_iterations : int
+        Penalty steps per region.
+    progress : callable(fraction, text), optional
 
     Returns
     -------
-    x : (m,) float64, flipped : (nF,) bool faces still folded or around a branch point
-    (all False on success).
+    x : (m,) float64
+    flipped : (nF,) bool
+        Faces still folded or around a branch point (all False on success).
     """
+    F, n, gx, gy, target, winding = (geometry.F, geometry.n, geometry.gx, geometry.gy, geometry.target,
+                                     geometry.winding)
     x = np.array(x, dtype=np.float64)
     nF, m = len(F), len(x)
     target_det = target[:, 0, 0] * target[:, 1, 1] - target[:, 0, 1] * target[:, 1, 0]
     tau = np.maximum(np.abs(target_det), 1e-3 * np.mean(np.abs(target_det)))
     movable = np.ones(m, dtype=bool)
     movable[np.asarray(fixed, dtype=np.int64)] = False
-    var = F[:, :, None] * n + np.arange(2)  # (nF, 3, 2) map variables per corner
+    var = geometry.var
     report = progress or (lambda fraction, text: None)
-    A = sp.csr_matrix(A)
-    C = sp.csr_matrix(C)
+    energy = FittingEnergy(sp.csr_matrix(energy.A), energy.b, sp.csr_matrix(energy.C), energy.masses)
 
     reference = np.median(np.abs(jacobian_determinants(gx, gy, x[var])))
 
@@ -172,8 +224,8 @@ def untangle(A, b, C, x, fixed, F, n, gx, gy, target, masses, winding=None, marg
             free[(inner_vertices[:, None] * n + np.arange(n)).ravel()] = True
             free &= movable
             faces = np.flatnonzero(region & ~ignored)
-            trial = _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, margin, max_iterations,
-                                  *_region_checks(gx, gy, var, surface, winding, reference, faces))
+            trial = _solve_region(energy, geometry, x, free, faces, tau, margin, max_iterations,
+                                  _region_checks(gx, gy, var, surface, winding, reference, faces))
             left = not_injective(gx, gy, trial[var], winding)
             if (left & ~ignored).sum() < (flipped & ~ignored).sum():
                 x, flipped = trial, left
@@ -264,14 +316,18 @@ def _grow(F, faces, rings, n_vertices):
     return region
 
 
-def _solve_region(A, b, C, x, free, faces, var, gx, gy, tau, target, masses, margin, max_iterations,
-                  bad, wrapping, relax_iterations=8, rho=0.1):
-    """Newton-type steps on the free variables for the faces ``faces`` (the ones that can
-    change and count): growing penalties until the map is locally injective there
-    (``bad(y)``, (k,) bool per face, all False), then a few steps with a barrier instead,
-    which give back fitting energy while no face folds. The quarter-turn penalty holds on
-    the faces that ``wrapping(y)`` ((k,) bool) has marked at any step (around branch
-    points)."""
+def _solve_region(energy, geometry, x, free, faces, tau, margin, max_iterations, checks, relax_iterations=8,
+                  rho=0.1):
+    """Newton-type steps on the free variables ((m,) bool) for the faces ``faces`` (the
+    ones that can change and count): growing penalties until the map is locally injective
+    there (``bad(y)``, (k,) bool per face, all False), then a few steps with a barrier
+    instead, which give back fitting energy while no face folds. The quarter-turn penalty
+    holds on the faces that ``wrapping(y)`` ((k,) bool) has marked at any step (around
+    branch points). ``checks``: (bad, wrapping) from :func:`_region_checks`; ``tau``
+    (nF,) the target determinants' sizes."""
+    A, b, C, masses = energy.A, energy.b, energy.C, energy.masses
+    var, gx, gy, target = geometry.var, geometry.gx, geometry.gy, geometry.target
+    bad, wrapping = checks
     z = np.flatnonzero(free)
     if z.size == 0:
         return x

@@ -101,17 +101,14 @@ def _on_boundary(mesh, polygons):
 
 
 def _integrate(field, spacing, align_boundary, density, injective, progress):
-    """(SeamlessIntegration or None, pure): the field integrated with its cones on grid
-    points (pure when they all are, and the boundary on isolines where asked), with the
-    fallbacks of :func:`robust_seamless_integration`. Rounding again next to folds
-    (``reround``) stays off: it removes a fold left here and there for much longer runs
-    (on the knight at 1,000 faces, 80% longer)."""
-    try:
-        found = robust_seamless_integration(field, scale=1.0 / spacing, round_singularities=True,
-                                            boundary_isolines=align_boundary, injective=injective, density=density,
-                                            reround=False, progress=progress)
-    except DirectionalError:
-        return None, False
+    """(SeamlessIntegration, pure): the field integrated with its cones on grid points
+    (pure when they all are, and the boundary on isolines where asked), with the
+    fallbacks of :func:`robust_seamless_integration`; DirectionalError where none works.
+    Rounding again next to folds (``reround``) stays off: it removes a fold left here and
+    there for much longer runs (on the knight at 1,000 faces, 80% longer)."""
+    found = robust_seamless_integration(field, scale=1.0 / spacing, round_singularities=True,
+                                        boundary_isolines=align_boundary, injective=injective, density=density,
+                                        reround=False, progress=progress)
     integration = found.integration
     off_grid = integration.unrounded_singularities + integration.unrounded_boundary
     return integration, bool(found.round_singularities and off_grid == 0)
@@ -224,16 +221,19 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         # much closer than a quad fold the quads between them
         candidate = split_cones(principal_matching(design.to_raw()), cancel_within=tuning.cancel_within * spacing,
                                 prescription=prescription)
-        result, rounded = _integrate(candidate, spacing, align_boundary, density, injective,
-                                     lambda fraction, text: report(0.5 + 0.2 * fraction, text))
+        try:
+            result, rounded = _integrate(candidate, spacing, align_boundary, density, injective,
+                                         lambda fraction, text: report(0.5 + 0.2 * fraction, text))
+        except DirectionalError as error:  # the next design may integrate
+            failure = error
+            continue
         # cones on the grid first, then fewer folds (a fold leaves regions open)
-        if result is not None and (integration is None
-                                   or (rounded, -result.flipped) > (pure, -integration.flipped)):
+        if integration is None or (rounded, -result.flipped) > (pure, -integration.flipped):
             integration, pure, field = result, rounded, candidate
         if pure and integration.flipped == 0:
             break
     if integration is None:
-        raise FieldError("The field could not be integrated seamlessly.")
+        raise FieldError(f"The field could not be integrated seamlessly: {failure}")
     times["integration"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from .combing import combing, cut_mesh_with_singularities, nearest_to_centroids
 from .errors import FieldError, SettingsError, UnsupportedError
-from .injectivity import branch_vertices, face_gradients, not_injective, untangle
+from .injectivity import FittingEnergy, MapGeometry, branch_vertices, face_gradients, not_injective, untangle
 from .integer_rounding import SeamSystem, rerounding_choices, round_to_integers, rounding_stages, solve_for
 from .linear_solvers import regularizer
 from .seam_lattice import SeamConditions, seam_basis, seam_lattice
@@ -405,8 +405,9 @@ class SeamlessIntegrator:
             gradients = self.gradients
             target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
             keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, self.conditions.translation_variables])
-            x, left = untangle(A, b, self.base_C, x, keep_fixed, cut.F, n, self.gx, self.gy, target, masses,
-                               self.winding, progress=progress)
+            x, left = untangle(FittingEnergy(A, b, self.base_C, masses),
+                               MapGeometry(cut.F, n, self.gx, self.gy, target, self.winding), x, keep_fixed,
+                               progress=progress)
         return x, solves, fixed, left, folds
 
     def integrate(self, rounding="batch", reround=True, progress=None, foresee_collisions=True):

@@ -288,7 +288,7 @@ class DIRECTIONAL_OT_prescribe_singularity(_MeshOperator, bpy.types.Operator):
             raise mesh_data.BlenderMeshError("No vertices are selected: select where the singularities go.")
         if self.action == 'SET':
             if self.index == 0:
-                raise mesh_data.BlenderMeshError("An index of 0 is no singularity: use Remove.")
+                raise core.SettingsError("An index of 0 is no singularity: use Remove.")
             current[selected] = self.index
         elif self.action == 'REMOVE':
             current[selected] = 0
@@ -313,7 +313,8 @@ class DIRECTIONAL_OT_prescribe_singularity(_MeshOperator, bpy.types.Operator):
 
 # ----------------------------------------------------------------- singularities
 def write_singularities(context, source, N, vertices, numerators, radius, as_point_cloud):
-    """Singularity markers as a new point object, coloured by index; returns the object."""
+    """Singularity markers as a new point object, coloured by index: (the object, a note
+    for the report: empty, or why the markers stayed a vertex-only mesh)."""
     core = _core()
     results.remove_previous(source, "singularities")
     V = np.empty(3 * len(source.data.vertices), dtype=np.float32)
@@ -330,9 +331,10 @@ def write_singularities(context, source, N, vertices, numerators, radius, as_poi
             with context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
                                        selected_editable_objects=[ob]):
                 bpy.ops.object.convert(target='POINTCLOUD')
-        except RuntimeError:
-            pass  # keep the vertex-only mesh where this Blender cannot convert
-    return ob
+        except RuntimeError as error:  # this Blender cannot convert: the vertex-only mesh stays
+            print(f"Directional: the singularity markers stay a mesh: {error}")
+            return ob, " (markers kept as a vertex mesh: this Blender could not make a point cloud)"
+    return ob, ""
 
 
 class DIRECTIONAL_OT_show_singularities(_MeshOperator, bpy.types.Operator):
@@ -355,10 +357,10 @@ class DIRECTIONAL_OT_show_singularities(_MeshOperator, bpy.types.Operator):
         per_vertex = np.zeros(len(mesh.V), dtype=np.int32)
         per_vertex[matched.sing_local_cycles] = matched.sing_indices
         results.set_point_attribute(ob.data, "directional_singularity", 'INT', per_vertex)
-        write_singularities(context, ob, field.N, matched.sing_local_cycles, matched.sing_indices,
-                            self.radius * _mean_edge_length(mesh), self.as_point_cloud)
+        _, note = write_singularities(context, ob, field.N, matched.sing_local_cycles, matched.sing_indices,
+                                      self.radius * _mean_edge_length(mesh), self.as_point_cloud)
         total = int(matched.sing_indices.sum() + matched.boundary_indices.sum())
-        self.report({'INFO'}, f"{len(matched.sing_indices)} singularities; indices sum to {total}/{field.N}.")
+        self.report({'INFO'}, f"{len(matched.sing_indices)} singularities; indices sum to {total}/{field.N}{note}.")
         return {'FINISHED'}
 
 
@@ -476,7 +478,7 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
     def prepare(self, context, core):
         mesh, bundle, field, poly = self.source_field(context, core)
         if (field.N // 2 if field.N % 2 == 0 else field.N) < 2:
-            raise mesh_data.BlenderMeshError("A UV layout needs two independent functions: use N = 3 or more.")
+            raise core.SettingsError("A UV layout needs two independent functions: use N = 3 or more.")
         scale = 1.0 / (self.spacing * _mean_edge_length(mesh))
         integral, round_singularities, pack = self.seamless == 'INTEGER', self.round_singularities, self.pack
         lengths, injective, boundary_isolines = self.use_lengths, self.injective, self.boundary_isolines
@@ -626,9 +628,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         ob = context.active_object
         results.remove_previous(ob, "quad_remesh")
         degrees = np.array([len(f) for f in result.faces])
-        data = bpy.data.meshes.new(ob.name + ".quads")
-        data.from_pydata([tuple(v) for v in result.V], [], [list(map(int, f)) for f in result.faces])
-        data.update()
+        data = results.new_mesh(ob.name + ".quads", result.V, result.faces)
         out = results.link_result(context, ob, "quad_remesh", data, ob.name + ".quads")
         if self.hide_original:
             ob.hide_set(True)
@@ -676,7 +676,7 @@ class DIRECTIONAL_OT_show_scalar(_MeshOperator, bpy.types.Operator):
             self.report({'INFO'}, "Singularity index per vertex.")
             return {'FINISHED'}
         if self.quantity == 'CONJUGACY' and field.N != 4:
-            raise mesh_data.BlenderMeshError("Conjugacy is defined for 4-fields (two directions and their opposites).")
+            raise core.SettingsError("Conjugacy is defined for 4-fields (two directions and their opposites).")
         if self.quantity == 'CURL':
             per_adjacency = np.abs(core.curl(matched)).max(axis=1)
         elif self.quantity == 'POLYCURL':
@@ -745,8 +745,8 @@ class DIRECTIONAL_OT_import_field(_MeshOperator, ImportHelper, bpy.types.Operato
             if len(vertices) and vertices.max() >= len(mesh.V):
                 raise mesh_data.BlenderMeshError(
                     f"{os.path.basename(path)} names vertex {vertices.max()} but the mesh has {len(mesh.V)}.")
-            write_singularities(context, ob, N, vertices, numerators, 0.6 * _mean_edge_length(mesh), True)
-            self.report({'INFO'}, f"Imported {len(vertices)} singularities.")
+            _, note = write_singularities(context, ob, N, vertices, numerators, 0.6 * _mean_edge_length(mesh), True)
+            self.report({'INFO'}, f"Imported {len(vertices)} singularities{note}.")
         elif ext == ".matching":
             N, EF, EV, matching, FE = core.read_matching(path)
             nV = len(mesh.V)
@@ -769,7 +769,7 @@ class DIRECTIONAL_OT_import_field(_MeshOperator, ImportHelper, bpy.types.Operato
             ob.data.attributes.new("directional_matching", 'INT', 'EDGE').data.foreach_set("value", value)
             self.report({'INFO'}, f"Imported the matching of a {N}-field.")
         else:
-            raise mesh_data.BlenderMeshError("Choose a .rawfield, .sings or .matching file.")
+            raise core.SettingsError("Choose a .rawfield, .sings or .matching file.")
         return {'FINISHED'}
 
 

@@ -42,19 +42,24 @@ def link_result(context, source, kind, data, name):
 
 
 def new_mesh(name, V, F=None):
-    """A mesh from (n, 3) positions and optional (m, k) polygons (all of one size)."""
+    """A mesh from (n, 3) positions and optional polygons: an (m, k) array (all of one
+    size) or a list of (k_i,) index arrays (of any sizes)."""
     mesh = bpy.data.meshes.new(name)
     V = np.ascontiguousarray(V, dtype=np.float32)
     if len(V):
         mesh.vertices.add(len(V))
         mesh.attributes["position"].data.foreach_set("vector", V.ravel())
     if F is not None and len(F):
-        F = np.ascontiguousarray(F, dtype=np.int32)
-        n, k = F.shape
-        mesh.loops.add(n * k)
-        mesh.polygons.add(n)
-        mesh.attributes[".corner_vert"].data.foreach_set("value", F.ravel())
-        mesh.polygons.foreach_set("loop_start", np.arange(0, n * k, k, dtype=np.int32))
+        if isinstance(F, np.ndarray):
+            sizes, corners = np.full(len(F), F.shape[1], dtype=np.int32), F.ravel()
+        else:
+            sizes = np.array([len(f) for f in F], dtype=np.int32)
+            corners = np.concatenate([np.asarray(f) for f in F])
+        corners = np.ascontiguousarray(corners, dtype=np.int32)
+        mesh.loops.add(len(corners))
+        mesh.polygons.add(len(sizes))
+        mesh.attributes[".corner_vert"].data.foreach_set("value", corners)
+        mesh.polygons.foreach_set("loop_start", (np.cumsum(sizes) - sizes).astype(np.int32))
     mesh.update(calc_edges=True)
     mesh.validate(clean_customdata=False)
     return mesh
