@@ -7,6 +7,9 @@ still allows and checked by a solve of :class:`SeamSystem`, whose factorization 
 across choices (the values fixed since enter through a Schur complement).
 """
 
+from dataclasses import dataclass
+from functools import cached_property
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -16,6 +19,49 @@ from .elimination import null_space_basis
 from .linear_solvers import ConstrainedSolver, regularizer
 
 _REROUNDINGS = 8  # second roundings tried at most
+
+
+@dataclass(frozen=True, eq=False)
+class RoundingGuards:
+    """Configurations that a rounding choice must not create (see :func:`round_to_integers`).
+
+    Attributes
+    ----------
+    apart : ((k, n) int64, (k, n) int64), optional
+        Pairs of variable blocks that must not take identical values.
+    pinned : (t, 3, 2) int64, optional
+        Variables (f0, f1) at the corners of faces whose image, once all are on the grid,
+        must not collapse or turn over.
+    sides : ((k,) int64, (k,) int64, (k,) float64), optional
+        Variables a, b and a sign s: a - b must keep the sign s.
+    """
+
+    apart: tuple = None
+    pinned: np.ndarray = None
+    sides: tuple = None
+
+    @cached_property
+    def guarded(self):
+        """(g,) int64 every variable a guard looks at."""
+        watched = [*(self.apart if self.apart is not None else ()), *([] if self.pinned is None else [self.pinned]),
+                   *(self.sides[:2] if self.sides is not None else ())]
+        return np.unique(np.concatenate([np.ravel(w) for w in watched] + [np.zeros(0)]).astype(np.int64))
+
+    def collisions(self, y, known=None):
+        """(c,) bool guarded configurations that y ((n,) float64) makes collide; with
+        ``known`` ((n,) bool), only those whose variables are all known."""
+        apart, pinned, sides = self.apart, self.pinned, self.sides
+        known = np.ones(len(y), dtype=bool) if known is None else known
+        bad = [np.zeros(0, dtype=bool) if apart is None else
+               np.all((np.abs(y[apart[0]] - y[apart[1]]) < 1e-9) & known[apart[0]] & known[apart[1]], axis=1)]
+        if pinned is not None and len(pinned):
+            u, v = y[pinned[..., 0]], y[pinned[..., 1]]
+            area = (u[:, 1] - u[:, 0]) * (v[:, 2] - v[:, 0]) - (u[:, 2] - u[:, 0]) * (v[:, 1] - v[:, 0])
+            on_grid = np.all((np.abs(y[pinned] - np.rint(y[pinned])) < 1e-9) & known[pinned], axis=(1, 2))
+            bad.append(on_grid & (area < 1e-9))
+        if sides is not None:
+            bad.append(((y[sides[0]] - y[sides[1]]) * sides[2] < 1e-9) & known[sides[0]] & known[sides[1]])
+        return np.concatenate(bad)
 
 
 def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None, sides=None,
@@ -66,56 +112,63 @@ def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, rel
     Returns the solution, the number of solves, the candidates left fractional and the
     variables fixed.
     """
-    fixed_cols, fixed_vals = [], []
-    solves = 0
+    state = IntegerRounding(system, x, lattice, RoundingGuards(apart, pinned, sides), relax, foresee_collisions)
+    return state.run(stages, rounding, first)
 
-    def collisions(y, known=None):
-        """(c,) bool guarded configurations that y ((n,) float64) makes collide; with
-        ``known`` ((n,) bool), only those whose variables are all known."""
-        known = np.ones(len(y), dtype=bool) if known is None else known
-        bad = [np.zeros(0, dtype=bool) if apart is None else
-               np.all((np.abs(y[apart[0]] - y[apart[1]]) < 1e-9) & known[apart[0]] & known[apart[1]], axis=1)]
-        if pinned is not None and len(pinned):
-            u, v = y[pinned[..., 0]], y[pinned[..., 1]]
-            area = (u[:, 1] - u[:, 0]) * (v[:, 2] - v[:, 0]) - (u[:, 2] - u[:, 0]) * (v[:, 1] - v[:, 0])
-            on_grid = np.all((np.abs(y[pinned] - np.rint(y[pinned])) < 1e-9) & known[pinned], axis=(1, 2))
-            bad.append(on_grid & (area < 1e-9))
-        if sides is not None:
-            bad.append(((y[sides[0]] - y[sides[1]]) * sides[2] < 1e-9) & known[sides[0]] & known[sides[1]])
-        return np.concatenate(bad)
 
-    watched = [*(apart if apart is not None else ()), *([] if pinned is None else [pinned]),
-               *(sides[:2] if sides is not None else ())]
-    guarded = np.unique(np.concatenate([np.ravel(w) for w in watched] + [np.zeros(0)]).astype(np.int64))
+class IntegerRounding:
+    """One rounding in progress: the solution ``x``, the values fixed so far (``fixed_cols``
+    at ``fixed_vals``, in the order fixed), the seam lattice as they have restricted it,
+    and the solves made. :meth:`run` does the whole of :func:`round_to_integers`."""
 
-    def collide_when_determined():
+    def __init__(self, system, x, lattice=None, guards=RoundingGuards(), relax=None, foresee_collisions=True):
+        self.system, self.x, self.lattice, self.guards = system, x, lattice, guards
+        self.relax, self.foresee_collisions = relax, foresee_collisions
+        self.fixed_cols, self.fixed_vals = [], []
+        self.solves = 0
+        self.unroundable = []
+
+    def run(self, stages, rounding, first=()):
+        """(x, solves, candidates left fractional, variables fixed)."""
+        if len(first):
+            cols, vals = [int(c) for c, _ in first], [float(v) for _, v in first]
+            if not self.try_fix(cols, vals) and len(cols) > 1:
+                self.try_fix(cols[:1], vals[:1])
+        for stage, candidates in enumerate(stages):
+            self._round_stage(candidates, rounding, last=stage == len(stages) - 1)
+        return self.x, self.solves, self.unroundable, self.fixed_cols
+
+    def _collide_when_determined(self):
         """Whether the values the lattice now determines make guarded configurations
         collide that do not in x (the solve would find them so)."""
-        if lattice is None or not foresee_collisions:
+        lattice, x = self.lattice, self.x
+        if lattice is None or not self.foresee_collisions:
             return False
+        guarded = self.guards.guarded
         ids = guarded[np.isin(guarded, lattice.variables)]  # a vertex left off the grid has left it
         if not ids.size:
             return False
         near, steps = lattice.nearest(ids, x[ids])
         y, known = x.copy(), np.zeros(len(x), dtype=bool)
         y[ids[steps == 0]], known[ids[steps == 0]] = near[steps == 0], True
-        return bool(np.any(collisions(y, known) & ~collisions(x)))
+        return bool(np.any(self.guards.collisions(y, known) & ~self.guards.collisions(x)))
 
-    def nearest(c):
+    def nearest(self, c):
         """(value, step) nearest admissible value of variable c; step 0: determined."""
-        if lattice is None:
-            return float(np.rint(x[c])), 1
-        near, steps = lattice.nearest([c], x[[c]])
+        if self.lattice is None:
+            return float(np.rint(self.x[c])), 1
+        near, steps = self.lattice.nearest([c], self.x[[c]])
         return float(near[0]), int(steps[0])
 
-    def try_fix(cols, vals=None, guard=True):
+    def try_fix(self, cols, vals=None, guard=True):
         """Fix cols (at vals, or each at its nearest admissible value) and re-solve; with
-        ``guard``, a choice that makes singular vertices collide is a contradiction."""
-        nonlocal x, solves
+        ``guard``, a choice that makes singular vertices collide is a contradiction.
+        Returns whether the choice stands."""
+        lattice = self.lattice
         saved = lattice.state() if lattice is not None else None
         new_cols, new_vals = [], []
         for i, c in enumerate(cols):
-            v, step = (vals[i], 1) if vals is not None else nearest(c)
+            v, step = (vals[i], 1) if vals is not None else self.nearest(c)
             if vals is not None and lattice is not None:
                 near, steps = lattice.nearest([c], [v])
                 if steps[0] == 0 or abs(near[0] - v) > 1e-9:
@@ -128,55 +181,56 @@ def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, rel
             new_vals.append(float(v))
         if not new_cols:
             return True
-        if guard and collide_when_determined():
+        if guard and self._collide_when_determined():
             lattice.restore(saved)
             return False
-        fixed_cols.extend(new_cols)
-        fixed_vals.extend(new_vals)
-        trial = system.solve(fixed_cols, fixed_vals)
-        solves += 1
+        self.fixed_cols.extend(new_cols)
+        self.fixed_vals.extend(new_vals)
+        trial = self.system.solve(self.fixed_cols, self.fixed_vals)
+        self.solves += 1
         # contradicting choices show up as violated seam conditions as much as fixed values
-        if system.violation(trial, fixed_cols, fixed_vals) < 1e-8 and not (
-                guard and np.any(collisions(trial) & ~collisions(x))):
-            x = trial
+        if self.system.violation(trial, self.fixed_cols, self.fixed_vals) < 1e-8 and not (
+                guard and np.any(self.guards.collisions(trial) & ~self.guards.collisions(self.x))):
+            self.x = trial
             return True
-        del fixed_cols[-len(new_cols):], fixed_vals[-len(new_cols):]
+        del self.fixed_cols[-len(new_cols):], self.fixed_vals[-len(new_cols):]
         if saved is not None:
             lattice.restore(saved)
         return False
 
-    def distances(candidates, skip):
+    def _distances(self, candidates, skip):
         """Distance of every candidate to its nearest admissible value (0 where skipped)."""
         out = np.zeros(candidates.size)
         live = candidates[~skip]
-        if lattice is None:
+        x = self.x
+        if self.lattice is None:
             out[~skip] = np.abs(x[live] - np.rint(x[live]))
         else:
-            near, steps = lattice.nearest(live, x[live])
+            near, steps = self.lattice.nearest(live, x[live])
             out[~skip] = np.where(steps == 0, 0.0, np.abs(x[live] - near))
         return out
 
-    if len(first):
-        cols, vals = [int(c) for c, _ in first], [float(v) for _, v in first]
-        if not try_fix(cols, vals) and len(cols) > 1:
-            try_fix(cols[:1], vals[:1])
-    unroundable = []
-    for stage, candidates in enumerate(stages):
-        last = stage == len(stages) - 1
-        start = (len(fixed_cols), x.copy())
-        # batch size cap: 1 is greedy; halved when a batch meets a contradiction, doubled
-        # again after every batch that does not
+    def _round_stage(self, candidates, rounding, last):
+        """Fix the candidates of one stage ((k,) int64), nearest an admissible value first:
+        in batches (a quarter of the open ones, capped; the cap halves when a batch meets
+        a contradiction and doubles again after every batch that does not) or one at a
+        time ("greedy"). A candidate that still contradicts is tried at its other
+        neighbouring integer; in the ``last`` stage (the translations, which must all
+        become integers) then without the guards, or, without a lattice, the batch stage
+        is redone greedily; in an earlier one its vertex is released (``relax``) or it is
+        left fractional."""
+        start = (len(self.fixed_cols), self.x.copy())
         cap, restarted = (1 if rounding == "greedy" else None), False
         skip = np.zeros(candidates.size, dtype=bool)
         while True:
-            distance = distances(candidates, skip)
+            distance = self._distances(candidates, skip)
             open_ = np.flatnonzero((distance > 1e-10) & ~skip)
             if open_.size == 0:
                 break
             order = open_[np.argsort(distance[open_], kind="stable")]
             size = max(1, open_.size // 4)
             take = order[: size if cap is None else min(size, cap)]
-            if try_fix(candidates[take].tolist()):
+            if self.try_fix(candidates[take].tolist()):
                 if cap is not None and rounding == "batch":
                     cap *= 2
                 continue
@@ -184,38 +238,41 @@ def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, rel
                 cap = take.size // 2
                 continue
             c = int(candidates[take[0]])
-            value, step = nearest(c)
+            value, step = self.nearest(c)
             if step:
-                other = value + (step if x[c] > value else -step)
-                if try_fix([c], [other]):
+                other = value + (step if self.x[c] > value else -step)
+                if self.try_fix([c], [other]):
                     continue
-                if last and lattice is not None and try_fix([c], guard=False):
+                if last and self.lattice is not None and self.try_fix([c], guard=False):
                     continue  # the translations must all become integers: keep the collision
-            if last and rounding == "batch" and not restarted and lattice is None:
+            if last and rounding == "batch" and not restarted and self.lattice is None:
                 restarted, cap = True, 1
-                del fixed_cols[start[0]:], fixed_vals[start[0]:]
-                x = start[1].copy()
+                del self.fixed_cols[start[0]:], self.fixed_vals[start[0]:]
+                self.x = start[1].copy()
                 skip[:] = False
                 continue
-            if lattice is not None and relax is not None and not last:
-                # leave this singular vertex off the grid: its values become real, so the
-                # lattice no longer forces them onto the grid (and onto another cone)
-                released, on_the_grid, build = relax(c)
-                keep = ~np.isin(fixed_cols, released)
-                if on_the_grid or not keep.all():
-                    fixed_cols[:] = np.asarray(fixed_cols, dtype=np.int64)[keep].tolist()
-                    fixed_vals[:] = np.asarray(fixed_vals)[keep].tolist()
-                    lattice = build()
-                    if lattice is not None:  # else rounding goes on as without a lattice
-                        for fc, fv in zip(fixed_cols, fixed_vals):
-                            lattice.fix(fc, fv)
-                gone = np.isin(candidates, released)
+            if self.lattice is not None and self.relax is not None and not last:
+                gone = np.isin(candidates, self._release(c))
                 skip |= gone
-                unroundable.extend(candidates[gone].tolist())
+                self.unroundable.extend(candidates[gone].tolist())
                 continue
             skip[take] = True
-            unroundable.extend(candidates[take].tolist())
-    return x, solves, unroundable, fixed_cols
+            self.unroundable.extend(candidates[take].tolist())
+
+    def _release(self, c):
+        """Leave the singular vertex of variable c off the grid: its values become real,
+        so the lattice no longer forces them onto the grid (and onto another cone).
+        Returns the variables released."""
+        released, on_the_grid, build = self.relax(c)
+        keep = ~np.isin(self.fixed_cols, released)
+        if on_the_grid or not keep.all():
+            self.fixed_cols[:] = np.asarray(self.fixed_cols, dtype=np.int64)[keep].tolist()
+            self.fixed_vals[:] = np.asarray(self.fixed_vals)[keep].tolist()
+            self.lattice = build()
+            if self.lattice is not None:  # else rounding goes on as without a lattice
+                for fc, fv in zip(self.fixed_cols, self.fixed_vals):
+                    self.lattice.fix(fc, fv)
+        return released
 
 
 class SeamSystem:
