@@ -6,8 +6,17 @@ from .errors import FieldError
 
 
 def dihedral_angles(mesh):
-    """(nE,) float64 angle between the normals of the two faces of every edge (0 on flat
-    edges, pi on a fold; 0 on boundary edges)."""
+    """Angle between the normals of the two faces of every edge.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+
+    Returns
+    -------
+    (nE,) float64
+        0 on flat edges, pi on a fold, 0 on boundary edges.
+    """
     n = mesh.face_normals
     EF = mesh.EF
     inner = EF[:, 1] >= 0
@@ -18,7 +27,18 @@ def dihedral_angles(mesh):
 
 
 def sharp_edges(mesh, angle):
-    """(nE,) bool: inner edges whose dihedral angle exceeds ``angle`` (radians)."""
+    """Inner edges whose dihedral angle exceeds ``angle``.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    angle : float
+        Radians.
+
+    Returns
+    -------
+    (nE,) bool
+    """
     return (dihedral_angles(mesh) > angle) & (mesh.EF[:, 1] >= 0)
 
 

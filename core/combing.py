@@ -184,9 +184,22 @@ def nearest_to_centroids(mesh, candidates):
 
 
 def cut_mesh_with_singularities(mesh, singular_vertices, keep_edges=None):
-    """:class:`CutMesh`: the mesh cut into topological discs, one per component, along
-    :func:`cut_graph` (same parameters): short paths joining the singularities (and
-    boundaries), and short loops around the handles."""
+    """The mesh cut into topological discs, one per component.
+
+    The cut is :func:`cut_graph`'s: short paths joining the singularities (and boundaries),
+    and short loops around the handles.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    singular_vertices : (k,) int64
+    keep_edges : (nE,) bool, optional
+        Edges never cut.
+
+    Returns
+    -------
+    CutMesh
+    """
     cut, dual_tree = cut_graph(mesh, singular_vertices, keep_edges)
     return _cut_along(mesh, cut, dual_tree)
 
@@ -224,7 +237,18 @@ def _cut_along(mesh, cut, dual_tree):
 
 
 def cut_mesh_with_field_singularities(field, keep_edges=None):
-    """:func:`cut_mesh_with_singularities` through the singularities of a face-based field."""
+    """The mesh of a face-based field cut into discs through the field's singularities.
+
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+    keep_edges : (nE,) bool, optional
+        Edges never cut (see :func:`cut_graph`).
+
+    Returns
+    -------
+    CutMesh
+    """
     if field.bundle.element_kind != "face":
         raise UnsupportedError("Cutting through singularities needs a face-based field.")
     if field.sing_local_cycles is None:

@@ -40,9 +40,20 @@ def _pair(field):
 
 
 def conjugacy_error(field, S=None):
-    """(nF,) float64 ``|u^T S v| / (|S| |u| |v|)`` of a 2^2 field's vectors u, v.
+    """How far a 2^2 field's two directions are from conjugate, per face.
 
-    ``|S|`` is the larger absolute principal curvature; flat faces have error 0.
+    Parameters
+    ----------
+    field : CartesianField
+        A 4-field on a FaceTangentBundle (its first two vectors u, v are used).
+    S : (nF, 2, 2) float64, optional
+        Shape operators (default :func:`shape_operator`).
+
+    Returns
+    -------
+    (nF,) float64
+        ``|u^T S v| / (|S| |u| |v|)``, ``|S|`` the larger absolute principal curvature; 0 on
+        flat faces.
     """
     if field.N != 4:
         raise FieldError("Conjugacy is defined for 2^2 fields (N = 4).")
@@ -57,11 +68,21 @@ def conjugacy_error(field, S=None):
 def closest_conjugate_pair(u, v, S):
     """The pair (u', v') nearest to (u, v) in the least-squares sense with ``u'^T S v' = 0``.
 
-    u, v : (n,) complex vectors in the face bases; S : (n, 2, 2) symmetric.
     In S's eigenbasis the Lagrange conditions decouple per axis j:
     ``u'_j = (u_j - m k_j v_j) / (1 - m^2 k_j^2)`` and the same with u, v swapped, for the
     multiplier m solving ``sum_j k_j u'_j v'_j = 0`` on ``|m| < 1 / max |k|``; it is found
     by bisection on each side of 0, keeping the nearer solution.
+
+    Parameters
+    ----------
+    u, v : (n,) complex128
+        Vectors in the face bases.
+    S : (n, 2, 2) float64
+        Symmetric shape operators.
+
+    Returns
+    -------
+    ((n,) complex128, (n,) complex128)
     """
     k, d = np.linalg.eigh(S)  # k (n, 2), d (n, 2, 2): columns are the directions
     uc = np.einsum("fij,fi->fj", d, np.stack([u.real, u.imag], -1))
@@ -112,8 +133,9 @@ def conjugate_field(bundle, hard_spaces=(), hard_vectors=None, start=None, itera
     Parameters
     ----------
     bundle : FaceTangentBundle
-    hard_spaces, hard_vectors : hard root constraints as in :func:`polyvector_field`;
-        constrained faces keep their vectors (they are not projected).
+    hard_spaces, hard_vectors : (h,) int64 and (h,) complex or (h, 3) float
+        Hard root constraints as in :func:`polyvector_field`; constrained faces keep their
+        vectors (they are not projected).
     start : CartesianField with N = 4, optional
         Field to deform; by default the smoothest sign-symmetric 4-PolyVector under the
         hard constraints.
@@ -127,7 +149,9 @@ def conjugate_field(bundle, hard_spaces=(), hard_vectors=None, start=None, itera
     progress : callable(fraction, text), optional
         Called before every iteration; an exception it raises stops the iteration.
 
-    Returns :class:`ConjugateField`.
+    Returns
+    -------
+    ConjugateField
     """
     if not bundle.has_cochain_complex:
         raise FieldError("Conjugate fields need a face-based tangent bundle.")

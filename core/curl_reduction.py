@@ -33,10 +33,18 @@ from .representations import raw_to_polyvector
 
 
 def polycurl(field):
-    """(nA,) float64 PolyCurl size on every inner edge of a face-bundle field.
+    """PolyCurl size on every inner edge of a face-bundle field.
 
     The norm of the coefficient difference of ``prod_k (x - <u_k, e>)`` between the two
     faces, e the unit edge direction in each face's basis.
+
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+
+    Returns
+    -------
+    (nA,) float64
     """
     along_f, along_g = edge_components(field, "PolyCurl")
     length = np.abs(field.bundle.edge_coordinates()[0])[:, None]
@@ -233,11 +241,25 @@ class CurlReducer:
 
 
 def reduce_curl(field, iterations=50, hard_spaces=(), hard_vectors=None, progress=None, **options):
-    """Reduce the curl of a face-bundle field for ``iterations`` steps.
+    """Reduce the curl of a face-bundle field.
 
-    ``options`` are those of :class:`CurlReducer`; ``progress(fraction, text)``, if given,
-    is called before every step (an exception it raises stops the iteration). Returns
-    :class:`CurlReduction`; its field keeps every face's vectors in counter-clockwise order.
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+    iterations : int
+    hard_spaces : (k,) int64
+        Faces whose vectors stay.
+    hard_vectors : (k,) complex128 or (k, 3) float64, optional
+        Their directions (see :class:`CurlReducer`).
+    progress : callable(fraction, text), optional
+        Called before every step; an exception it raises stops the iteration.
+    **options
+        Those of :class:`CurlReducer`.
+
+    Returns
+    -------
+    CurlReduction
+        Its field keeps every face's vectors in counter-clockwise order.
     """
     reducer = CurlReducer(field, hard_spaces, hard_vectors, **options)
     history = [float(polycurl(reducer._field()).max())]

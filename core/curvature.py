@@ -25,10 +25,18 @@ class PrincipalCurvature:
 
 
 def shape_operator(bundle):
-    """(nF, 2, 2) float64 symmetric shape operator of every face, in the face basis.
+    """Symmetric shape operator of every face, in the face basis.
 
     S is the least-squares fit of ``S e_k = n_(k+1) - n_k`` over the face's three edges
     e_k, with n the area-weighted vertex normals (Rusinkiewicz 2004).
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+
+    Returns
+    -------
+    (nF, 2, 2) float64
     """
     mesh = bundle.mesh
     V, F = mesh.V, mesh.F
@@ -51,8 +59,17 @@ def shape_operator(bundle):
 
 
 def principal_curvature(bundle):
-    """Principal curvatures of every face of a face bundle: the eigenvalues and
-    eigenvectors of :func:`shape_operator`."""
+    """Principal curvatures and directions of every face: the eigenvalues and eigenvectors
+    of :func:`shape_operator`.
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+
+    Returns
+    -------
+    PrincipalCurvature
+    """
     nF = bundle.n_spaces
     S = shape_operator(bundle)
     values, vectors = np.linalg.eigh(S)

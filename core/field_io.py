@@ -68,10 +68,15 @@ def _format_float(precision):
 def read_raw_field(path):
     """Read a ``.rawfield``.
 
+    Parameters
+    ----------
+    path : str
+
     Returns
     -------
     N : int
-    vectors : (nSpaces, N, 3) float64, extrinsic, counter-clockwise per space.
+    vectors : (nSpaces, N, 3) float64
+        Extrinsic, counter-clockwise per space.
     """
     path = str(path)
     lines = _lines(path)
@@ -85,9 +90,18 @@ def read_raw_field(path):
 def write_raw_field(path, vectors, precision=None):
     """Write a ``.rawfield``.
 
-    vectors : (nSpaces, N, 3) float, extrinsic.
-    precision : None writes as Directional does (C++ stream default, 6 significant
-        digits); an int gives that many significant digits (17 is exact).
+    Parameters
+    ----------
+    path : str
+    vectors : (nSpaces, N, 3) float
+        Extrinsic.
+    precision : int, optional
+        None writes as Directional does (C++ stream default, 6 significant digits); an int
+        gives that many significant digits (17 is exact).
+
+    Returns
+    -------
+    None
     """
     vectors = np.asarray(vectors, dtype=np.float64)
     n, N = vectors.shape[:2]
@@ -102,11 +116,17 @@ def write_raw_field(path, vectors, precision=None):
 def read_singularities(path):
     """Read a ``.sings``.
 
+    Parameters
+    ----------
+    path : str
+
     Returns
     -------
     N : int
-    elements : (k,) int64, mesh elements (vertices for face-based fields).
-    index_numerators : (k,) int64, index = numerator / N.
+    elements : (k,) int64
+        Mesh elements (vertices for face-based fields).
+    index_numerators : (k,) int64
+        Index = numerator / N.
     """
     path = str(path)
     lines = _lines(path)
@@ -116,7 +136,19 @@ def read_singularities(path):
 
 
 def write_singularities(path, N, elements, index_numerators):
-    """Write a ``.sings``: ``N k`` then ``element numerator`` lines."""
+    """Write a ``.sings``: ``N k`` then ``element numerator`` lines.
+
+    Parameters
+    ----------
+    path : str
+    N : int
+    elements : (k,) int64
+    index_numerators : (k,) int64
+
+    Returns
+    -------
+    None
+    """
     elements = np.asarray(elements, dtype=np.int64).ravel()
     nums = np.asarray(index_numerators, dtype=np.int64).ravel()
     lines = [f"{int(N)} {elements.size}"] + [f"{e} {i}" for e, i in zip(elements, nums)]
@@ -128,10 +160,17 @@ def write_singularities(path, N, elements, index_numerators):
 def read_matching(path):
     """Read a ``.matching``.
 
+    Parameters
+    ----------
+    path : str
+
     Returns
     -------
     N : int
-    EF : (nE, 2) int64; EV : (nE, 2) int64; matching : (nE,) int64; FE : (nF, 3) int64
+    EF : (nE, 2) int64
+    EV : (nE, 2) int64
+    matching : (nE,) int64
+    FE : (nF, 3) int64
     """
     path = str(path)
     lines = _lines(path)
@@ -142,7 +181,22 @@ def read_matching(path):
 
 
 def write_matching(path, N, EF, EV, matching, FE):
-    """Write a ``.matching`` from per-edge arrays (boundary edges: EF1 = -1)."""
+    """Write a ``.matching`` from per-edge arrays.
+
+    Parameters
+    ----------
+    path : str
+    N : int
+    EF : (nE, 2) int64
+        Boundary edges have EF1 = -1.
+    EV : (nE, 2) int64
+    matching : (nE,) int64
+    FE : (nF, 3) int64
+
+    Returns
+    -------
+    None
+    """
     EF, EV, FE = (np.asarray(a, dtype=np.int64) for a in (EF, EV, FE))
     matching = np.asarray(matching, dtype=np.int64)
     lines = [f"{int(N)} {len(EV)} {len(FE)}"]
@@ -156,7 +210,13 @@ def write_matching(path, N, EF, EV, matching, FE):
 def read_dmat(path):
     """Read an ASCII ``.dmat`` (``cols rows`` then values column-major).
 
-    Returns (rows, cols) float64; a single column is returned as (rows,).
+    Parameters
+    ----------
+    path : str
+
+    Returns
+    -------
+    (rows, cols) float64, or (rows,) for a single column
     """
     path = str(path)
     lines = _lines(path)

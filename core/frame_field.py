@@ -91,15 +91,21 @@ def _harmonic(bundle, degree, spaces, values):
 def frame_field(bundle, spaces, frames):
     """Smooth frame field through constrained frames.
 
+    Components without a constrained space get the globally optimal cross field with
+    W = identity.
+
     Parameters
     ----------
     bundle : TangentBundle
-    spaces : (k,) int64, distinct constrained spaces (at least one).
-    frames : (k, 2) complex (u, v in the local bases) or (k, 2, 3) float (extrinsic).
-        Non-parallel vectors; a clockwise pair (u, v) is taken as (u, -v), the same 2^2 set.
+    spaces : (k,) int64
+        Distinct constrained spaces (at least one).
+    frames : (k, 2) complex128 or (k, 2, 3) float64
+        (u, v) in the local bases, or extrinsic. Non-parallel vectors; a clockwise pair
+        (u, v) is taken as (u, -v), the same 2^2 set.
 
-    Returns :class:`FrameField`. Components without a constrained space get the globally
-    optimal cross field with W = identity.
+    Returns
+    -------
+    FrameField
     """
     spaces = np.asarray(spaces, dtype=np.int64).ravel()
     if spaces.size == 0:

@@ -21,10 +21,16 @@ from .linear_solvers import factorize
 
 @dataclass(frozen=True, eq=False)
 class HodgeDecomposition:
-    """Parts of a vector field, each (nF,) complex128 in the faces' local bases.
+    """Parts of a vector field, each in the faces' local bases.
 
-    Attributes: exact, coexact, harmonic; potential (nV,) float64 (alpha);
-    copotential (nA,) float64 (beta).
+    Attributes
+    ----------
+    exact, coexact, harmonic : (nF,) complex128
+        The parts: exact + coexact + harmonic is the field.
+    potential : (nV,) float64
+        alpha, whose gradient is the exact part.
+    copotential : (nA,) float64
+        beta, whose rotated co-gradient is the coexact part.
     """
 
     exact: np.ndarray
@@ -96,28 +102,69 @@ class HodgeSolver:
 
 
 def hodge_decomposition(bundle, vectors):
-    """:meth:`HodgeSolver.decompose` in one call."""
+    """A vector field split into its exact, coexact and harmonic parts, in one call
+    (:meth:`HodgeSolver.decompose`).
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+    vectors : (nF,) complex128
+
+    Returns
+    -------
+    HodgeDecomposition
+    """
     return HodgeSolver(bundle).decompose(vectors)
 
 
 def divergence(bundle, vectors):
-    """(nV,) float64 integrated divergence at every vertex: ``-G^T M v``."""
+    """Integrated divergence ``-G^T M v`` at every vertex.
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+    vectors : (nF,) complex128
+
+    Returns
+    -------
+    (nV,) float64
+    """
     G = bundle.gradient_matrix()
     return -(G.T @ (np.repeat(bundle.masses, 2) * _flat(np.asarray(vectors, np.complex128))))
 
 
 def curl_across_edges(bundle, vectors):
-    """(nA,) float64 curl ``C v`` of a vector field across every inner edge."""
+    """Curl ``C v`` of a vector field across every inner edge.
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+    vectors : (nF,) complex128
+
+    Returns
+    -------
+    (nA,) float64
+    """
     return bundle.curl_matrix() @ _flat(np.asarray(vectors, np.complex128))
 
 
 def harmonic_basis(bundle, tolerance=1e-6, seed=0):
-    """M-orthonormal basis of the harmonic fields, (k, nF) complex128; k = 2g on closed
-    meshes, 2g + b - 1 with b boundary loops.
+    """M-orthonormal basis of the harmonic fields.
 
     The harmonic parts of 2g + b + 4 random fields (b boundary loops) are
     orthonormalised; directions weaker than ``tolerance`` times the random fields' norm
     are round-off and dropped.
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+    tolerance : float
+    seed : int
+
+    Returns
+    -------
+    (k, nF) complex128
+        k = 2g on closed meshes, 2g + b - 1 with b boundary loops.
     """
     solver = HodgeSolver(bundle)
     mesh = bundle.mesh

@@ -195,11 +195,24 @@ class IndexPrescriptionSolver:
 
 
 def singularity_cycle_indices(bundle, N, elements, index_numerators):
-    """(n_cycles,) int64 cycle indices with the given singular elements, zero elsewhere.
+    """Cycle indices with the given singular elements, zero elsewhere.
 
-    elements : (k,) mesh elements (vertices of a face bundle); their local cycles get the
-    given numerators. Raises FieldError for elements that have no local cycle (boundary
-    vertices of a face bundle) or repeated elements.
+    Parameters
+    ----------
+    bundle : TangentBundle
+    N : int
+    elements : (k,) int64
+        Mesh elements (vertices of a face bundle) whose local cycles get the numerators.
+    index_numerators : (k,) int64
+
+    Returns
+    -------
+    (n_cycles,) int64
+
+    Raises
+    ------
+    FieldError
+        Elements without a local cycle (boundary vertices of a face bundle), or repeated.
     """
     elements = np.asarray(elements, dtype=np.int64).ravel()
     nums = np.asarray(index_numerators, dtype=np.int64).ravel()

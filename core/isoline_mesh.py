@@ -54,8 +54,17 @@ class IsolineMesh:
 
 
 def line_families(reduction):
-    """(L, n) int64 coefficient rows of the distinct line families (rows of the reduction
-    up to sign)."""
+    """The distinct line families of a reduction: its rows up to sign.
+
+    Parameters
+    ----------
+    reduction : (N, n) float64
+
+    Returns
+    -------
+    (L, n) int64
+        Coefficient rows.
+    """
     U = np.asarray(reduction, dtype=float)
     rows = []
     for r in np.rint(U).astype(np.int64):

@@ -19,11 +19,18 @@ def isoline_polylines(V, F, values, spacing=1.0):
 
     Parameters
     ----------
-    V : (nV, 3) float64; F : (nF, 3) int64, consistently oriented.
-    values : (nV,) float64, the function at the vertices.
-    spacing : float, distance between drawn levels.
+    V : (nV, 3) float64
+    F : (nF, 3) int64
+        Consistently oriented.
+    values : (nV,) float64
+        The function at the vertices.
+    spacing : float
+        Distance between drawn levels.
 
-    Returns a list of (m, 3) float64 arrays, one per isoline piece.
+    Returns
+    -------
+    list of (m, 3) float64
+        One polyline per isoline piece.
     """
     V, F = np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64)
     f = np.asarray(values, dtype=np.float64) / float(spacing)

@@ -31,7 +31,15 @@ def _effort_for(theta_f, theta_g, gamma, matching):
 def effort_to_indices(bundle, effort, N):
     """Index numerators of every cycle: ``round((H @ effort + N * curvature) / 2 pi)``.
 
-    effort : (nA,) float64. Returns (n_cycles,) int64.
+    Parameters
+    ----------
+    bundle : TangentBundle
+    effort : (nA,) float64
+    N : int
+
+    Returns
+    -------
+    (n_cycles,) int64
     """
     total = bundle.cycles @ effort + N * bundle.cycle_curvature
     return np.rint(total / (2 * np.pi)).astype(np.int64)
@@ -53,8 +61,18 @@ def _with_matching(field, matching, effort):
 
 
 def with_matching(field, matching):
-    """The field with a given matching (nA,) int64 attached, and the effort, cycle indices
-    and singularities that follow from it (as :func:`principal_matching` does for its own)."""
+    """The field with a given matching attached, and the effort, cycle indices and
+    singularities that follow from it (as :func:`principal_matching` does for its own).
+
+    Parameters
+    ----------
+    field : CartesianField
+    matching : (nA,) int64
+
+    Returns
+    -------
+    CartesianField
+    """
     matching = np.asarray(matching, dtype=np.int64).ravel()
     if matching.shape != (len(field.bundle.adjacency),):
         raise FieldError(f"Expected one matching per adjacency ({len(field.bundle.adjacency)}).")
@@ -74,13 +92,20 @@ def principal_matching(field):
 
     Across every adjacency, vector 0 is matched to the vector it reaches with the
     smallest rotation from its parallel transport; the matching is then shifted by whole
-    turns so that the effort (the sum of the N rotation angles) lies in [-pi, pi].
+    turns so that the effort (the sum of the N rotation angles) lies in [-pi, pi]. Local
+    cycles of boundary vertices do not exist; the index of every boundary loop is in
+    ``boundary_indices``, and the indices of local cycles and boundary loops add up to
+    ``N * chi``.
 
-    Returns a new :class:`CartesianField` (same representation) carrying ``matching``,
-    ``effort``, ``cycle_indices`` and the singular local cycles. Local cycles of boundary
-    vertices do not exist; the index of every boundary loop is in
-    ``field.boundary_indices``, and the indices of local cycles and boundary loops add up
-    to ``N * chi``.
+    Parameters
+    ----------
+    field : CartesianField
+
+    Returns
+    -------
+    CartesianField
+        A new one (same representation) carrying ``matching``, ``effort``,
+        ``cycle_indices`` and the singular local cycles.
     """
     theta_f, theta_g, gamma = _angles(field)
     first = _wrap(theta_g - (theta_f[:, :1] + gamma[:, None]))
@@ -93,10 +118,18 @@ def principal_matching(field):
 def curl_matching(field):
     """Matching that minimises the curl across every inner edge (face bundles only).
 
-    For each adjacency the cyclic shift m minimising
-    ``sum_k <u_g[k + m] - u_f[k], e>^2`` is chosen (e the shared edge, written in each
-    face's basis); effort and indices then follow from that matching as in
-    :func:`principal_matching`.
+    For each adjacency the cyclic shift m minimising ``sum_k <u_g[k + m] - u_f[k], e>^2``
+    is chosen (e the shared edge, written in each face's basis); effort and indices then
+    follow from that matching as in :func:`principal_matching`.
+
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+
+    Returns
+    -------
+    CartesianField
+        With ``matching``, ``effort``, ``cycle_indices`` and the singularities.
     """
     along_f, along_g = edge_components(field, "curl_matching")
     N = field.N
@@ -108,9 +141,16 @@ def curl_matching(field):
 
 
 def curl(field):
-    """(nA, N) float64 curl of every matched pair of vectors across every inner edge.
+    """Curl of every matched pair of vectors across every inner edge.
 
-    Uses ``field.matching`` (principal matching if it has none).
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+        Its ``matching`` is used (principal matching if it has none).
+
+    Returns
+    -------
+    (nA, N) float64
     """
     along_f, along_g = edge_components(field, "curl")
     if field.matching is None:

@@ -50,6 +50,10 @@ def _fail(path, line_no, message):
 def read_mesh(path):
     """Read an OFF or OBJ file (chosen by extension).
 
+    Parameters
+    ----------
+    path : str
+
     Returns
     -------
     PolygonMesh
@@ -156,10 +160,15 @@ def write_mesh(path, V, faces, precision=None):
 
     Parameters
     ----------
+    path : str
     V : (nV, 3) float
-    faces : (nF, 3) int array, or a list of index sequences for polygonal meshes.
+    faces : (nF, 3) int array, or a list of index sequences for polygonal meshes
     precision : int, optional
         Significant digits; by default 17 (doubles written exactly).
+
+    Returns
+    -------
+    None
     """
     path = str(path)
     fmt = f"%.{precision or 17}g"

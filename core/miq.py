@@ -70,16 +70,20 @@ def mixed_integer_field(bundle, N=4, spaces=(), vectors=None, batch=0.05, progre
     ----------
     bundle : TangentBundle
     N : int
-    spaces : (k,) int64, hard-constrained spaces; vectors : (k,) complex or (k, 3) float.
-        Without constraints the first space of every component has angle 0 (the energy
-        does not change under a global rotation, so nothing is lost).
+    spaces : (k,) int64
+        Hard-constrained spaces. Without constraints the first space of every component has
+        angle 0 (the energy does not change under a global rotation, so nothing is lost).
+    vectors : (k,) complex128 or (k, 3) float64
+        Their directions.
     batch : float in (0, 1]
         Fraction of the still-real jumps rounded per solve (the nearest to an integer
         first); a single jump per solve is Bommes et al.'s original greedy order.
     progress : callable(fraction, text), optional
         Called before every solve; an exception it raises stops the rounding.
 
-    Returns :class:`MixedIntegerField`.
+    Returns
+    -------
+    MixedIntegerField
     """
     N = int(N)
     if N < 1:
@@ -141,7 +145,16 @@ def mixed_integer_field(bundle, N=4, spaces=(), vectors=None, batch=0.05, progre
 
 def rosy_smoothness(field):
     """Angle smoothness ``sum_a w_a (effort_a / N)^2`` of an N-RoSy under its principal
-    matching: the energy :func:`mixed_integer_field` minimises, for any N-RoSy (float)."""
+    matching: the energy :func:`mixed_integer_field` minimises, for any N-RoSy.
+
+    Parameters
+    ----------
+    field : CartesianField
+
+    Returns
+    -------
+    float
+    """
     if field.matching is None:
         field = principal_matching(field)
     return float(np.sum(field.bundle.connection_weights * (field.effort / field.N) ** 2))

@@ -56,8 +56,16 @@ class PolygonGroups:
 def polygon_groups(bundle, triangle_polygon):
     """Group the triangles of a face bundle by polygon.
 
-    triangle_polygon : (nT,) int64, polygon ids 0..nP-1 (every id used). Triangles of one
-    polygon must form a connected strip across inner edges.
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+    triangle_polygon : (nT,) int64
+        Polygon ids 0..nP-1 (every id used). The triangles of one polygon must form a
+        connected strip across inner edges.
+
+    Returns
+    -------
+    PolygonGroups
     """
     tp = np.asarray(triangle_polygon, dtype=np.int64).ravel()
     if tp.shape != (bundle.n_spaces,):

@@ -283,9 +283,33 @@ def polyvector_field(bundle, N, hard_spaces=(), hard_vectors=None, soft_spaces=(
                      groups=None):
     """Smoothest N-PolyVector field under hard and soft root constraints.
 
-    Parameters are those of :class:`PolyVectorSolver` (without proximity). Returns a
-    CartesianField of kind "polyvector"; ``field.raw`` gives its roots. Hard-constrained
-    vectors are roots exactly (up to the solve's round-off).
+    Components without any constraint get the globally optimal N-RoSy of
+    :func:`power_field`.
+
+    Parameters
+    ----------
+    bundle : TangentBundle
+    N : int
+    hard_spaces : (h,) int64
+    hard_vectors : (h,) complex128 or (h, 3) float64
+        Vectors that must be roots; a space may appear several times (at most N times,
+        N/2 with sign symmetry, and with distinct vectors).
+    soft_spaces : (s,) int64
+    soft_vectors : (s,) complex128 or (s, 3) float64
+    soft_weights : (s,) float64
+        Vectors pulled toward being roots, and how strongly.
+    smoothness, rosy, alignment : float
+        Global weights of the three energies (smoothness > 0, the others >= 0).
+    sign_symmetric : bool, optional
+        Roots in pairs ``+-v`` (even N only; default for even N).
+    groups : PolygonGroups, optional
+        Triangles of one polygon share one PolyVector (see :class:`PolyVectorSolver`).
+
+    Returns
+    -------
+    CartesianField
+        Of kind "polyvector"; ``field.raw`` gives its roots. Hard-constrained vectors are
+        roots exactly (up to the solve's round-off).
     """
     return PolyVectorSolver(bundle, N, hard_spaces, hard_vectors, soft_spaces, soft_vectors, soft_weights,
                             smoothness, rosy, alignment, sign_symmetric, groups=groups).solve()

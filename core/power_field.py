@@ -17,7 +17,18 @@ from .linear_solvers import factorize
 
 
 def connection_laplacian(bundle, N):
-    """(n, n) complex Hermitian sparse matrix L such that ``y^H L y`` is the smoothness energy."""
+    """The connection Laplacian of N-th powers of tangent vectors.
+
+    Parameters
+    ----------
+    bundle : TangentBundle
+    N : int
+
+    Returns
+    -------
+    (n, n) complex128 sparse, Hermitian
+        L such that ``y^H L y`` is the smoothness energy of a power field y.
+    """
     f, g = bundle.adjacency[:, 0], bundle.adjacency[:, 1]
     nA = len(f)
     D = sp.coo_matrix(
@@ -28,17 +39,38 @@ def connection_laplacian(bundle, N):
 
 
 def smoothness_energy(bundle, power, N):
-    """Smoothness energy ``y^H L y`` (float) of a power field y (n,) complex.
+    """Smoothness energy ``y^H L y`` of a power field.
 
     To compare fields of different magnitudes, divide by ``sum(masses * |y|^2)`` (the
     Rayleigh quotient), which is what the unconstrained power field minimises.
+
+    Parameters
+    ----------
+    bundle : TangentBundle
+    power : (n,) complex128
+    N : int
+
+    Returns
+    -------
+    float
     """
     L = connection_laplacian(bundle, N)
     return float(np.real(np.vdot(power, L @ power)))
 
 
 def rayleigh_quotient(bundle, power, N):
-    """Smoothness energy per unit mass-weighted squared magnitude (float)."""
+    """Smoothness energy per unit mass-weighted squared magnitude.
+
+    Parameters
+    ----------
+    bundle : TangentBundle
+    power : (n,) complex128
+    N : int
+
+    Returns
+    -------
+    float
+    """
     y = np.asarray(power)
     return smoothness_energy(bundle, y, N) / float(np.sum(bundle.masses * np.abs(y) ** 2))
 
@@ -226,18 +258,33 @@ class PowerFieldSolver:
 def power_field(bundle, N, spaces=(), vectors=None, hard=True, weights=None, smoothness=1.0, groups=None):
     """Smoothest N-RoSy as a power field.
 
-    Parameters are those of :class:`PowerFieldSolver` plus the constraint ``vectors``
-    ((k,) complex intrinsic or (k, 3) extrinsic).
-
     Without constraints (on a component without constraints) the result is the globally
     optimal field of Knoeppel et al.: the eigenvector of the smallest eigenvalue of
     ``L y = lambda M y``, M the tangent-space masses, which minimises the smoothness energy
     per unit ``sum(M |y|^2)`` over all fields - not the interpolation from one arbitrarily
     fixed space. It is normalised to ``sum(M |y|^2) = sum(M)``.
 
+    Parameters
+    ----------
+    bundle : TangentBundle
+    N : int
+    spaces : (k,) int64
+        Constrained tangent spaces (distinct); may be empty.
+    vectors : (k,) complex128 intrinsic or (k, 3) float64 extrinsic
+        The constraints' directions.
+    hard : bool
+        Hard constraints are met exactly; soft ones are traded against smoothness.
+    weights : (k,) float, optional
+        Soft-constraint weights (default 1).
+    smoothness : float
+        Weight of the smoothness energy against the soft constraints.
+    groups : PolygonGroups, optional
+        Triangles of one polygon share one field (see :class:`PowerFieldSolver`).
+
     Returns
     -------
-    CartesianField of kind "power".
+    CartesianField
+        Of kind "power".
     """
     return PowerFieldSolver(bundle, N, spaces, hard, weights, smoothness, groups).solve(vectors)
 

@@ -45,11 +45,22 @@ def _keeping_the_count(mesh, density):
 
 
 def curvature_density(mesh, bundle, adaptive, smoothing=10):
-    """(nF,) float64 per-face density multiplier for adaptive quads.
+    """Per-face density multiplier for quads that follow curvature.
 
     The curvature magnitude ``sqrt(k1^2 + k2^2)`` per face, smoothed by ``smoothing``
     rounds of averaging with the neighbours, gives ``d = (c / mean c) ** adaptive``
     (clipped to [1/4, 4]), scaled so that ``sum(A d^2) = sum(A)``: the quad count stays.
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    bundle : FaceTangentBundle of ``mesh``
+    adaptive : float in [0, 1]
+    smoothing : int
+
+    Returns
+    -------
+    (nF,) float64
     """
     if not 0 <= adaptive <= 1:
         raise FieldError("The adaptive density must be between 0 and 1.")
@@ -61,8 +72,7 @@ def curvature_density(mesh, bundle, adaptive, smoothing=10):
 
 
 def chord_density(bundle, spacing, tolerance, smoothing=10):
-    """(nF,) float64 density multiplier (1 or more, unnormalized) that keeps quads within
-    ``tolerance`` (a length) of a curved surface, or None where none need to be denser.
+    """Density multiplier that keeps quads within a tolerance of a curved surface.
 
     A quad of side s across a curvature k (the larger principal curvature, smoothed by
     ``smoothing`` rounds of averaging with the neighbours) strays from the surface by
@@ -71,6 +81,20 @@ def chord_density(bundle, spacing, tolerance, smoothing=10):
     most by a third (more makes a grid that rounds less readily onto the integers). Only
     triangles smaller than half a quad count: larger ones are flat pieces of the surface,
     which their estimated curvature is not.
+
+    Parameters
+    ----------
+    bundle : FaceTangentBundle
+    spacing : float
+        The quads' side at uniform density.
+    tolerance : float
+        Largest distance from the surface, a length.
+    smoothing : int
+
+    Returns
+    -------
+    (nF,) float64 or None
+        The multiplier (1 or more, not normalized), or None where no face needs to be denser.
     """
     pc = principal_curvature(bundle)
     k = _smoothed(bundle, np.maximum(np.abs(pc.k_max), np.abs(pc.k_min)), smoothing)

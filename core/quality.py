@@ -14,7 +14,28 @@ from .trimesh import TriMesh
 
 @dataclass(frozen=True)
 class MeshQuality:
-    """Figures of a polygon mesh; distances are relative to the reference's bounding-box diagonal."""
+    """Figures of a polygon mesh, measured against a reference surface by :func:`mesh_quality`.
+
+    Distances are fractions of the reference's bounding-box diagonal; angles in degrees.
+
+    Attributes
+    ----------
+    n_faces : int
+    quad_fraction : float
+        Share of the faces that are quads.
+    irregular_vertices : int
+        Inner vertices of valence other than 4.
+    mean_angle_deviation, max_angle_deviation : float
+        Deviation of the quads' corner angles from 90 degrees.
+    min_scaled_jacobian, mean_scaled_jacobian : float
+        Scaled Jacobian of the quads' corners (1 for a square, negative where one folds).
+    hausdorff_to_reference, hausdorff_symmetric : float
+        Largest distance from the mesh to the reference, and in both directions.
+    flipped_faces : int
+        Faces whose normal points against the reference's.
+    manifold : bool
+    euler_characteristic, genus, boundary_loops : int
+    """
 
     n_faces: int
     quad_fraction: float
@@ -33,15 +54,27 @@ class MeshQuality:
 
 
 def mesh_quality(V, faces, reference, samples=200_000, seed=0):
-    """Measure a polygon mesh against a reference TriMesh.
+    """Measure a polygon mesh against a reference surface.
 
-    V : (n, 3) float; faces : list of index arrays. Hausdorff distances are the largest
-    distances from ``samples`` area-uniform points of each surface and from its vertices
-    to the nearest point of the other surface (to its nearest vertex or sample when the
-    polygon mesh is not manifold). Quads are measured as the bilinear patches over their
-    corners (a bent quad's two splits into triangles can stray from a curved surface by
-    distances 10% apart, and which one a fan takes depends on where the quad's vertex
-    list starts), other polygons as fans from their first vertex.
+    Hausdorff distances are the largest distances from ``samples`` area-uniform points of
+    each surface and from its vertices to the nearest point of the other surface (to its
+    nearest vertex or sample when the polygon mesh is not manifold). Quads are measured as
+    the bilinear patches over their corners (a bent quad's two splits into triangles can
+    stray from a curved surface by distances 10% apart, and which one a fan takes depends
+    on where the quad's vertex list starts), other polygons as fans from their first
+    vertex.
+
+    Parameters
+    ----------
+    V : (n, 3) float64
+    faces : list of (k,) int64
+    reference : TriMesh
+    samples : int
+    seed : int
+
+    Returns
+    -------
+    MeshQuality
     """
     V = np.asarray(V, dtype=np.float64)
     faces = [np.asarray(f, dtype=np.int64) for f in faces]

@@ -44,10 +44,20 @@ class RemeshTuning:
 class QuadRemesh:
     """Result of :func:`quad_remesh`.
 
-    V : (n, 3) float64; faces : list of (k,) int64 polygons (all quads when ``pure_quad``).
-    pure_quad : bool, whether every singularity landed on a grid point.
-    message : str, what happened, for the user.
-    singularities : int; times : dict of seconds per stage.
+    Attributes
+    ----------
+    V : (n, 3) float64
+        Vertex positions.
+    faces : list of (k,) int64
+        Polygons, oriented as the input (all quads when ``pure_quad``).
+    pure_quad : bool
+        Whether every singularity landed on a grid point and every face is a quad.
+    message : str
+        What happened, for the user.
+    singularities : int
+        Singularities of the field that was meshed.
+    times : dict
+        Seconds per stage ("field", "integration", "meshing").
     """
 
     V: np.ndarray

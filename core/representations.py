@@ -14,10 +14,20 @@ from ._trees import spanning_forest, sum_to_root
 
 
 def power_to_raw(power, N, normalize=False):
-    """Roots of a power field: (n,) complex -> (n, N) complex, counter-clockwise.
+    """Roots of a power field, counter-clockwise.
 
-    The first vector has angle ``arg(power) / N``. With ``normalize`` every vector has
-    unit length; otherwise its length is ``|power| ** (1 / N)``.
+    The first vector has angle ``arg(power) / N``.
+
+    Parameters
+    ----------
+    power : (n,) complex128
+    N : int
+    normalize : bool
+        Unit-length vectors; otherwise of length ``|power| ** (1 / N)``.
+
+    Returns
+    -------
+    (n, N) complex128
     """
     power = np.asarray(power, dtype=np.complex128)
     length = np.ones(power.shape) if normalize else np.abs(power) ** (1.0 / N)
@@ -26,16 +36,32 @@ def power_to_raw(power, N, normalize=False):
 
 
 def raw_to_power(raw):
-    """Power representation of a raw field: (n, N) -> (n,), the mean of ``u_k ** N``.
+    """Power representation of a raw field: the mean of ``u_k ** N`` (exact for an N-RoSy).
 
-    For an exact N-RoSy every ``u_k ** N`` is the same and this is exact.
+    Parameters
+    ----------
+    raw : (n, N) complex128
+
+    Returns
+    -------
+    (n,) complex128
     """
     raw = np.asarray(raw, dtype=np.complex128)
     return np.mean(raw ** raw.shape[1], axis=1)
 
 
 def raw_to_polyvector(raw):
-    """Coefficients of ``prod_k (z - u_k)``: (n, N) raw -> (n, N) ``a_0 .. a_(N-1)``."""
+    """Coefficients of ``prod_k (z - u_k)``.
+
+    Parameters
+    ----------
+    raw : (n, N) complex128
+
+    Returns
+    -------
+    (n, N) complex128
+        ``a_0 .. a_(N-1)``.
+    """
     raw = np.asarray(raw, dtype=np.complex128)
     n, N = raw.shape
     poly = np.zeros((n, N + 1), dtype=np.complex128)  # poly[:, j] is the z^j coefficient
@@ -50,10 +76,19 @@ def raw_to_polyvector(raw):
 def polyvector_to_raw(polyvector, normalize=False):
     """Roots of every monic polynomial, in counter-clockwise order.
 
-    polyvector : (n, N) complex, coefficients ``a_0 .. a_(N-1)``.
-    Returns (n, N) complex. Roots are the eigenvalues of the companion matrices,
-    refined by two Newton steps, and sorted by angle starting from the root of smallest
-    angle in [0, 2 pi).
+    Roots are the eigenvalues of the companion matrices, refined by two Newton steps, and
+    sorted by angle starting from the root of smallest angle in [0, 2 pi).
+
+    Parameters
+    ----------
+    polyvector : (n, N) complex128
+        Coefficients ``a_0 .. a_(N-1)``.
+    normalize : bool
+        Unit-length roots.
+
+    Returns
+    -------
+    (n, N) complex128
     """
     a = np.asarray(polyvector, dtype=np.complex128)
     n, N = a.shape

@@ -7,6 +7,12 @@ from scipy.spatial import cKDTree
 def sample_uniform(mesh, count, seed=0):
     """Area-uniform random points.
 
+    Parameters
+    ----------
+    mesh : TriMesh
+    count : int
+    seed : int
+
     Returns
     -------
     faces : (count,) int64
@@ -23,9 +29,18 @@ def sample_uniform(mesh, count, seed=0):
 
 
 def poisson_disk_select(points, radius, seed=0):
-    """Greedy Poisson-disk subset: indices of points no two of which are closer than radius.
+    """Greedy Poisson-disk subset: points no two of which are closer than ``radius``.
 
-    points : (n, 3) float64. Returns (k,) int64, in a random order fixed by ``seed``.
+    Parameters
+    ----------
+    points : (n, 3) float64
+    radius : float
+    seed : int
+        Fixes the random order in which points are taken.
+
+    Returns
+    -------
+    (k,) int64 indices, in that order
     """
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(points))
@@ -44,7 +59,16 @@ def poisson_disk_select(points, radius, seed=0):
 def sample_poisson_disk(mesh, spacing, seed=0):
     """Points at least ``spacing`` apart (Euclidean), covering the surface.
 
-    Returns ``(faces, points)`` as :func:`sample_uniform`.
+    Parameters
+    ----------
+    mesh : TriMesh
+    spacing : float
+    seed : int
+
+    Returns
+    -------
+    faces : (k,) int64
+    points : (k, 3) float64
     """
     area = mesh.face_areas.sum()
     candidates = int(min(5_000_000, max(100, 8 * area / (spacing ** 2))))

@@ -38,7 +38,16 @@ _FOLD_SLACK = 10
 
 
 def sign_symmetry(N):
-    """(N, N/2) reduction F_(k + N/2) = -F_k, for even N."""
+    """The reduction ``F_(k + N/2) = -F_k`` for even N.
+
+    Parameters
+    ----------
+    N : int
+
+    Returns
+    -------
+    (N, N/2) float64
+    """
     if N % 2:
         raise FieldError(f"Sign symmetry needs an even N, got {N}.")
     h = N // 2
@@ -46,8 +55,18 @@ def sign_symmetry(N):
 
 
 def triangular_symmetry(N=6):
-    """(6, 2) reduction for N = 6: F = (f0, f1, f1 - f0, -f0, -f1, f0 - f1), so that the
-    three line families of a hexagonal pattern meet at common points."""
+    """The reduction for N = 6, ``F = (f0, f1, f1 - f0, -f0, -f1, f0 - f1)``: the three line
+    families of a hexagonal pattern meet at common points.
+
+    Parameters
+    ----------
+    N : int
+        Must be 6.
+
+    Returns
+    -------
+    (6, 2) float64
+    """
     if N != 6:
         raise FieldError("Triangular symmetry is defined for N = 6.")
     return np.array([[1, 0], [0, 1], [-1, 1], [-1, 0], [0, -1], [1, -1]], dtype=float)
@@ -403,8 +422,10 @@ class SeamlessIntegrator:
         folds = int(left.sum())
         if self.injective and (most_folds is None or folds <= most_folds):
             gradients = self.gradients
-            target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)  # (nF, 2, 2): row i the gradient of f_i
-            keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, self.conditions.translation_variables])
+            # (nF, 2, 2): row i the target gradient of f_i
+            target = np.stack([gradients[0::2, :2], gradients[1::2, :2]], axis=2)
+            translations = self.conditions.translation_variables
+            keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, translations])
             x, left = untangle(FittingEnergy(A, b, self.base_C, masses),
                                MapGeometry(cut.F, n, self.gx, self.gy, target, self.winding), x, keep_fixed,
                                progress=progress)
@@ -493,10 +514,16 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
                          boundary_isolines=False, reround=True, progress=None):
     """Integrate a face-based N-field into seamless functions on its cut mesh, once.
 
-    Parameters are those of :class:`SeamlessIntegrator` and of its ``integrate``; see
-    there. A caller that integrates one field several times (with another rounding)
-    keeps the integrator instead: the cut, the seam conditions, the factorization and the
-    lattice are then built once.
+    A caller that integrates one field several times (with another rounding) keeps a
+    :class:`SeamlessIntegrator` instead: the cut, the seam conditions, the factorization
+    and the lattice are then built once.
+
+    Parameters
+    ----------
+    field, scale, integral, round_singularities, reduction, groups, lengths, density, injective, boundary_isolines
+        As for :class:`SeamlessIntegrator`.
+    rounding, reround, progress
+        As for :meth:`SeamlessIntegrator.integrate`.
 
     Returns
     -------

@@ -29,12 +29,22 @@ from .trimesh import TriMesh
 
 
 def loop_matrix(mesh, smooth=True, corners=None):
-    """(nV + nE, nV) sparse matrix of one step of Loop subdivision of vertex values.
+    """One step of Loop subdivision of vertex values, as a matrix.
 
     Rows 0..nV-1 are the old vertices, row nV + e the new vertex on edge e. Boundary
-    vertices and edges follow the boundary curve only (1/8, 3/4, 1/8 and 1/2, 1/2);
-    ``corners`` (nV,) bool marks boundary vertices that keep their value. With
-    ``smooth=False`` the refinement is linear (old vertices kept, edge midpoints).
+    vertices and edges follow the boundary curve only (1/8, 3/4, 1/8 and 1/2, 1/2).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+    smooth : bool
+        False: linear refinement (old vertices kept, edge midpoints).
+    corners : (nV,) bool, optional
+        Boundary vertices that keep their value.
+
+    Returns
+    -------
+    (nV + nE, nV) sparse float64
     """
     nV, nE = len(mesh.V), mesh.n_edges
     EV, EF, F, FE = mesh.EV, mesh.EF, mesh.F, mesh.FE
@@ -146,12 +156,23 @@ class SubdividedField:
 
 
 def subdivide_integration(integration, mesh, singular_vertices, levels=1, smooth=True):
-    """Refine a seamless integration ``levels`` times; returns :class:`SubdividedField`.
+    """Refine a seamless integration ``levels`` times.
 
-    integration : SeamlessIntegration of a field on ``mesh`` (any rounding).
-    singular_vertices : (k,) int64, the integrated field's singular vertices (they keep
-        their values, as do the ends and branch points of the cut).
-    smooth : bool, Loop-smooth the geometry (else refine it linearly).
+    Parameters
+    ----------
+    integration : SeamlessIntegration
+        Of a field on ``mesh`` (any rounding).
+    mesh : TriMesh
+    singular_vertices : (k,) int64
+        The integrated field's singular vertices (they keep their values, as do the ends
+        and branch points of the cut).
+    levels : int
+    smooth : bool
+        Loop-smooth the geometry (else refine it linearly).
+
+    Returns
+    -------
+    SubdividedField
     """
     if int(levels) < 1:
         raise FieldError("Subdivide at least once.")
@@ -220,9 +241,20 @@ def subdivide_field(field, levels=1, smooth=True, scale=1.0):
     """Subdivide a (curl-free) face field: integrate it on its coarse mesh (rotationally
     seamless, no rounding), refine the functions, and take their gradient.
 
-    Returns :class:`SubdividedField`; ``result.field`` carries the seam matching, is
-    curl-free across every fine edge and has the coarse field's singularities. ``scale``
-    is the gradient length of the integration (the fine vectors have about that length).
+    Parameters
+    ----------
+    field : CartesianField on a FaceTangentBundle
+    levels : int
+    smooth : bool
+        Loop-smooth the geometry (else refine it linearly).
+    scale : float
+        Gradient length of the integration (the fine vectors have about that length).
+
+    Returns
+    -------
+    SubdividedField
+        Its ``field`` carries the seam matching, is curl-free across every fine edge and has
+        the coarse field's singularities.
     """
     if field.bundle.element_kind != "face":
         raise FieldError("Subdivision fields need a face-based field.")

@@ -108,16 +108,42 @@ class FaceCover:
 
 
 def closest_points(mesh, points, candidates=16, exact=False):
-    """(k, 3) float64 the point of a TriMesh nearest to every point (k, 3), among the
-    faces of its ``candidates`` nearest cover points (a nearest barycenter alone can lie
-    across a thin part of a coarse mesh); certainly the nearest with ``exact`` (slower;
-    see :func:`_closest`)."""
+    """The point of a triangle surface nearest to every point.
+
+    The nearest faces are sought among those of the ``candidates`` nearest points of the
+    mesh's :class:`FaceCover` (a nearest barycenter alone can lie across a thin part of a
+    coarse mesh, or far from most of a long triangle).
+
+    Parameters
+    ----------
+    mesh : TriMesh or TriangleSearch
+    points : (k, 3) float64
+    candidates : int
+    exact : bool
+        Widen the search until the nearest point is certain (slower; see :func:`_closest`).
+
+    Returns
+    -------
+    (k, 3) float64
+    """
     return _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)[1]
 
 
 def closest_faces_and_points(mesh, points, candidates=16, exact=False):
-    """((k,) int64 faces, (k, 3) float64 points): the face and point of a TriMesh (or any
-    TriangleSearch) nearest to every point (k, 3), as :func:`closest_points` finds them."""
+    """The face and point of a triangle surface nearest to every point.
+
+    Parameters
+    ----------
+    mesh : TriMesh or TriangleSearch
+    points : (k, 3) float64
+    candidates : int
+    exact : bool
+        As for :func:`closest_points`.
+
+    Returns
+    -------
+    ((k,) int64 faces, (k, 3) float64 points)
+    """
     face, foot, _ = _closest(mesh, np.asarray(points, dtype=np.float64), candidates, exact)
     return face, foot
 

@@ -55,13 +55,22 @@ def mirror_symmetry(bundle, point, normal, groups=None, tolerance=None):
     Parameters
     ----------
     bundle : TangentBundle
-    point, normal : (3,) float, a point of the mirror plane and its normal.
-    groups : PolygonGroups, optional; match polygons (by area-weighted centroid).
+    point, normal : (3,) float
+        A point of the mirror plane and its normal.
+    groups : PolygonGroups, optional
+        Match polygons (by area-weighted centroid).
     tolerance : float, optional
         Largest distance between a reflected unit and its match (default 1e-4 of the
         bounding-box diagonal).
 
-    Raises FieldError when the mesh is not symmetric about the plane.
+    Returns
+    -------
+    MirrorSymmetry
+
+    Raises
+    ------
+    FieldError
+        The mesh is not symmetric about the plane.
     """
     normal = np.asarray(normal, dtype=np.float64).ravel()
     point = np.asarray(point, dtype=np.float64).ravel()
@@ -115,18 +124,26 @@ def _realify(L):
 def symmetric_power_field(bundle, N, symmetry, spaces=(), vectors=None):
     """Smoothest N-RoSy (power field) that commutes with the mirror ``symmetry``.
 
+    Without constraints each symmetric component gets its globally optimal symmetric
+    field (smallest eigenvector).
+
     Parameters
     ----------
     bundle : TangentBundle
     N : int
-    symmetry : MirrorSymmetry from :func:`mirror_symmetry` (with the same groups).
-    spaces, vectors : hard constraints as in :func:`power_field`; their mirror images are
-        implied. A constraint on a unit that is its own mirror must itself be symmetric
-        (along or across the plane). Where a unit and its mirror image are both
-        constrained, the constraint of the one with the smaller index is kept.
+    symmetry : MirrorSymmetry
+        From :func:`mirror_symmetry` (with the same groups).
+    spaces : (k,) int64
+    vectors : (k,) complex128 or (k, 3) float64
+        Hard constraints as in :func:`power_field`; their mirror images are implied. A
+        constraint on a unit that is its own mirror must itself be symmetric (along or
+        across the plane). Where a unit and its mirror image are both constrained, the
+        constraint of the one with the smaller index is kept.
 
-    Returns a power CartesianField on the triangles. Without constraints each symmetric
-    component gets its globally optimal symmetric field (smallest eigenvector).
+    Returns
+    -------
+    CartesianField
+        A power field on the triangles.
     """
     N = int(N)
     groups = symmetry.groups

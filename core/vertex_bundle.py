@@ -26,6 +26,15 @@ class VertexTangentBundle(TangentBundle):
       with ``basis_x`` the first outgoing edge projected into that plane.
 
     Unreferenced vertices are isolated tangent spaces (no adjacency).
+
+    Parameters
+    ----------
+    mesh : TriMesh
+
+    Attributes
+    ----------
+    The :class:`TangentBundle` attributes, with ``n_spaces = nV`` and ``element_kind``
+    "vertex".
     """
 
     element_kind = "vertex"

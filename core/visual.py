@@ -19,15 +19,29 @@ _COLORMAPS = {
 
 
 def colormap_names():
+    """The colour maps :func:`scalar_colors` knows.
+
+    Returns
+    -------
+    tuple of str
+    """
     return tuple(_COLORMAPS)
 
 
 def scalar_colors(values, cmap="viridis", vmin=None, vmax=None):
     """Map scalars to RGB through a colour map.
 
-    values : (n,) float. vmin/vmax clip the range (default: the data's min and max;
-    for ``coolwarm`` the range is made symmetric around 0).
-    Returns (n, 3) float64 in [0, 1].
+    Parameters
+    ----------
+    values : (n,) float
+    cmap : str
+        One of :func:`colormap_names`.
+    vmin, vmax : float, optional
+        The range (default: the data's; for ``coolwarm`` made symmetric around 0).
+
+    Returns
+    -------
+    (n, 3) float64 in [0, 1]
     """
     values = np.asarray(values, dtype=np.float64)
     anchors = np.asarray(_COLORMAPS[cmap])
@@ -49,7 +63,14 @@ def singularity_colors(index_numerators, N):
     """Directional's singularity palette: index -1/N red, +1/N green; larger negative
     indices shift toward yellow, larger positive ones toward cyan; 0 is grey.
 
-    Returns (k, 3) float64 RGB.
+    Parameters
+    ----------
+    index_numerators : (k,) int64
+    N : int
+
+    Returns
+    -------
+    (k, 3) float64 RGB
     """
     k = np.asarray(index_numerators, dtype=np.int64)
     shift = np.clip((np.abs(k) - 1) / max(1, N - 1), 0.0, 1.0)
@@ -61,7 +82,16 @@ def singularity_colors(index_numerators, N):
 
 
 def direction_colors(N):
-    """(N, 3) distinct colours for the N vectors of a field (hues around the wheel)."""
+    """Distinct colours for the N vectors of a field (hues around the wheel).
+
+    Parameters
+    ----------
+    N : int
+
+    Returns
+    -------
+    (N, 3) float64 RGB in [0, 1]
+    """
     h = np.arange(N) / max(N, 1)
     return _hsv_to_rgb(h, 0.75, 0.95)
 
@@ -73,8 +103,20 @@ def _hsv_to_rgb(h, s, v):
 
 
 def glyph_spaces(bundle, sparsity=1, seed=0):
-    """Tangent spaces to draw glyphs on: all of them for ``sparsity <= 1``, else a
-    Poisson-disk subset with about one space in ``sparsity``. Returns (k,) int64."""
+    """Tangent spaces to draw glyphs on.
+
+    Parameters
+    ----------
+    bundle : TangentBundle
+    sparsity : float
+        About one space in this many; all of them for ``sparsity <= 1``, else a
+        Poisson-disk subset.
+    seed : int
+
+    Returns
+    -------
+    (k,) int64
+    """
     if sparsity <= 1:
         return np.arange(bundle.n_spaces)
     mean_area = bundle.masses.mean()
@@ -110,18 +152,23 @@ def glyph_mesh(field, length=None, sparsity=1, kind="arrow", width=0.12, lift=0.
         Glyph length; default the mean edge length times 0.8. Vectors are drawn at this
         length whatever their magnitude.
     sparsity : float
-        Draw about one tangent space in ``sparsity``.
+        Draw about one tangent space in ``sparsity`` (see :func:`glyph_spaces`).
     kind : {"arrow", "line"}
     width : float
         Shaft width as a fraction of the length.
     lift : float
         Offset along the normal, as a fraction of the length, to sit above the surface.
+    seed : int
+        Of the Poisson-disk subset.
 
     Returns
     -------
-    V : (nGV, 3) float64; F : (nGF, 3) int64
-    face_space : (nGF,) int64, tangent space of every glyph triangle.
-    face_vector : (nGF,) int64, vector index (0..N-1) of every glyph triangle.
+    V : (nGV, 3) float64
+    F : (nGF, 3) int64
+    face_space : (nGF,) int64
+        Tangent space of every glyph triangle.
+    face_vector : (nGF,) int64
+        Vector index (0..N-1) of every glyph triangle.
     """
     bundle = field.bundle
     length, rep, vector, unit = _glyph_directions(field, length, sparsity, seed)
@@ -154,8 +201,25 @@ def glyph_mesh(field, length=None, sparsity=1, kind="arrow", width=0.12, lift=0.
 
 
 def line_segments(field, length=None, sparsity=1, seed=0):
-    """Glyphs as line segments: (k N, 2, 3) float64 start and end points, with the spaces
-    (k N,) and vector indices (k N,)."""
+    """A field's glyphs as line segments.
+
+    Parameters
+    ----------
+    field : CartesianField
+    length : float, optional
+        Segment length (default 0.8 mean edge lengths).
+    sparsity : float
+    seed : int
+        As for :func:`glyph_spaces`.
+
+    Returns
+    -------
+    segments : (k N, 2, 3) float64
+        Start and end points.
+    spaces : (k N,) int64
+    vectors : (k N,) int64
+        The vector index of every segment.
+    """
     length, rep, vector, unit = _glyph_directions(field, length, sparsity, seed)
     start = field.bundle.sources[rep]
     end = start + field.bundle.to_extrinsic(rep, unit) * length

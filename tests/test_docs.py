@@ -2,6 +2,7 @@
 ``make test`` runs, so that ``../shared/data`` is the shared meshes)."""
 
 import doctest
+import inspect
 import importlib
 import os
 import pkgutil
@@ -26,3 +27,29 @@ def test_the_restructured_modules_have_examples():
     for name in ("field_design", "quad_density", "robust_integration", "vertex_placement"):
         tests = doctest.DocTestFinder().find(importlib.import_module("core." + name))
         assert sum(len(t.examples) for t in tests) >= 5, name
+
+
+def _public():
+    for name in sorted(core.__all__ if hasattr(core, "__all__") else dir(core)):
+        obj = getattr(core, name)
+        if name.startswith("_") or not (inspect.isfunction(obj) or inspect.isclass(obj)):
+            continue
+        if inspect.isclass(obj) and issubclass(obj, Exception):
+            continue
+        yield name, obj
+
+
+@pytest.mark.parametrize("name, obj", list(_public()), ids=[n for n, _ in _public()])
+def test_every_public_definition_has_numpydoc_sections(name, obj):
+    doc = inspect.getdoc(obj) or ""
+    if inspect.isclass(obj):
+        assert "Attributes\n---" in doc or "Parameters\n---" in doc, name
+        return
+    parameters = [p for p in inspect.signature(obj).parameters if p not in ("self",)]
+    assert "Returns\n---" in doc or "Yields\n---" in doc, name
+    if parameters:
+        assert "Parameters\n---" in doc, name
+        for p in parameters:
+            kind = inspect.signature(obj).parameters[p].kind
+            listed = p if kind is not inspect.Parameter.VAR_KEYWORD else "**" + p
+            assert listed in doc, f"{name}: {p} is not described"
