@@ -258,8 +258,14 @@ def test_seamless_uv_layer(mesh_name, core):
     before = geometry_snapshot(ob)
     layers_before = [l.name for l in ob.data.uv_layers]
     assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
-    assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, pack=True, isolines=True) == {'FINISHED'}
+    assert run(bpy.ops.directional.parameterize, ob, spacing=2.0, pack=True, isolines=True,
+               mark_seams=True) == {'FINISHED'}
     me = ob.data
+    ev = np.empty(2 * len(me.edges), np.int32)
+    me.edges.foreach_get("vertices", ev)
+    seam = np.empty(len(me.edges), bool)
+    me.edges.foreach_get("use_seam", seam)
+    marked = {tuple(sorted(e)) for e in ev.reshape(-1, 2)[seam].tolist()}
     # the grid lines as strokes: many, each with two or more points
     (isolines,) = _results(ob, "isolines")
     strokes = isolines.data.layers[0].frames[0].drawing.strokes
@@ -287,6 +293,7 @@ def test_seamless_uv_layer(mesh_name, core):
         if np.allclose(x[va], y[va], atol=1e-4) and np.allclose(x[vb], y[vb], atol=1e-4):
             continue
         jumps += 1
+        assert (va, vb) in marked  # the UVs jump only across the cut, which is marked as seams
         R = min(rotations, key=lambda R: np.abs(R @ d_x - d_y).max())
         assert np.abs(R @ d_x - d_y).max() < 1e-3  # float32 UVs
         t = y[va] - R @ x[va]

@@ -110,16 +110,39 @@ def edge_flags(mesh, name):
     return out
 
 
+def edge_vertices(mesh):
+    """(nE, 2) int64 the end points of every Blender edge."""
+    ev = np.empty(2 * len(mesh.edges), dtype=np.int32)
+    mesh.edges.foreach_get("vertices", ev)
+    return ev.reshape(-1, 2).astype(np.int64)
+
+
+def match_edges(EV_from, EV_to, n_vertices):
+    """(len(EV_to),) int64 the row of ``EV_from`` ((m, 2) int64) with the same end points
+    as every row of ``EV_to``, -1 where there is none (edges matched by end points, in
+    either direction)."""
+    def keys(EV):
+        EV = np.asarray(EV, dtype=np.int64).reshape(-1, 2)
+        return EV.min(axis=1) * n_vertices + EV.max(axis=1)
+
+    source, target = keys(EV_from), keys(EV_to)
+    if not len(source):
+        return np.full(len(target), -1, dtype=np.int64)
+    order = np.argsort(source, kind="stable")
+    at = order[np.minimum(np.searchsorted(source[order], target), len(source) - 1)]
+    return np.where(source[at] == target, at, -1)
+
+
 def blender_edges_to_core(mesh, trimesh, flags):
     """Map a per-Blender-edge bool array onto the core mesh's edges (by end points)."""
-    n = len(mesh.edges)
-    ev = np.empty(2 * n, dtype=np.int32)
-    mesh.edges.foreach_get("vertices", ev)
-    ev = ev.reshape(-1, 2).astype(np.int64)[flags]
-    nV = len(trimesh.V)
-    key = np.minimum(trimesh.EV[:, 0], trimesh.EV[:, 1]) * nV + np.maximum(trimesh.EV[:, 0], trimesh.EV[:, 1])
-    wanted = np.minimum(ev[:, 0], ev[:, 1]) * nV + np.maximum(ev[:, 0], ev[:, 1])
-    return np.isin(key, wanted)
+    blender = match_edges(edge_vertices(mesh), trimesh.EV, len(trimesh.V))
+    return (blender >= 0) & np.asarray(flags, dtype=bool)[np.maximum(blender, 0)]
+
+
+def core_edges_to_blender(mesh, trimesh, flags):
+    """Map a per-core-edge bool array ((nE,) of the TriMesh) onto the Blender mesh's edges."""
+    core = match_edges(trimesh.EV, edge_vertices(mesh), len(trimesh.V))
+    return (core >= 0) & np.asarray(flags, dtype=bool)[np.maximum(core, 0)]
 
 
 def store_field(mesh, vectors, triangle_polygon, method):

@@ -529,14 +529,7 @@ class DIRECTIONAL_OT_parameterize(_LongOperator, bpy.types.Operator):
             _write_uv(me, "Directional Packed", packed, tri_loops)
         if self.mark_seams:
             seams = mesh_data.edge_flags(me, "use_seam")
-            n = len(me.edges)
-            ev = np.empty(2 * n, dtype=np.int32)
-            me.edges.foreach_get("vertices", ev)
-            cut = mesh.EV[result.cut.cut_edges]
-            nV = len(mesh.V)
-            key = np.minimum(ev[0::2], ev[1::2]).astype(np.int64) * nV + np.maximum(ev[0::2], ev[1::2])
-            cut_key = np.minimum(cut[:, 0], cut[:, 1]) * nV + np.maximum(cut[:, 0], cut[:, 1])
-            me.edges.foreach_set("use_seam", seams | np.isin(key, cut_key))
+            me.edges.foreach_set("use_seam", seams | mesh_data.core_edges_to_blender(me, mesh, result.cut.cut_edges))
         ob = context.active_object
         if lines is not None:
             results.remove_previous(ob, "isolines")
@@ -750,19 +743,11 @@ class DIRECTIONAL_OT_import_field(_MeshOperator, ImportHelper, bpy.types.Operato
         elif ext == ".matching":
             N, EF, EV, matching, FE = core.read_matching(path)
             nV = len(mesh.V)
-            ours = np.minimum(mesh.EV[:, 0], mesh.EV[:, 1]) * nV + np.maximum(mesh.EV[:, 0], mesh.EV[:, 1])
-            theirs = np.minimum(EV[:, 0], EV[:, 1]) * nV + np.maximum(EV[:, 0], EV[:, 1])
-            if len(EV) != mesh.n_edges or not np.array_equal(np.sort(ours), np.sort(theirs)):
+            if len(EV) != mesh.n_edges or np.any(mesh_data.match_edges(EV, mesh.EV, nV) < 0):
                 raise mesh_data.BlenderMeshError(f"{os.path.basename(path)} does not match this mesh's edges.")
-            n = len(ob.data.edges)
-            bev = np.empty(2 * n, dtype=np.int32)
-            ob.data.edges.foreach_get("vertices", bev)
-            bev = bev.reshape(-1, 2).astype(np.int64)
-            bkey = np.minimum(bev[:, 0], bev[:, 1]) * nV + np.maximum(bev[:, 0], bev[:, 1])
-            order = np.argsort(theirs)
-            at = order[np.searchsorted(theirs[order], bkey)]
-            # orient every value from the lower to the higher vertex id
-            value = np.where(EV[at, 0] < EV[at, 1], matching[at], -matching[at]).astype(np.int32)
+            at = mesh_data.match_edges(EV, mesh_data.edge_vertices(ob.data), nV)
+            # orient every value from the lower to the higher vertex id (0 on edges without faces)
+            value = np.where(at < 0, 0, np.where(EV[at, 0] < EV[at, 1], matching[at], -matching[at])).astype(np.int32)
             attr = ob.data.attributes.get("directional_matching")
             if attr is not None:
                 ob.data.attributes.remove(attr)
