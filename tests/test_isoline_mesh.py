@@ -40,14 +40,14 @@ def test_exact_values_satisfy_every_seam_transition_exactly(N, round_singulariti
     # f(w_g) = A f(w_f) + A tau in integers at both ends of every cut edge, including
     # around cones, whose loops of transitions fix their values; with the triangular
     # symmetry of N = 6, A is no signed permutation, so snapping each copy alone would not
-    from core.isoline_mesh import _exact_values
+    from core.isoline_exact import exact_values
 
     mesh = load_mesh("bumpy.off")
     field = core.principal_matching(core.power_field(core.FaceTangentBundle(mesh), N).to_raw())
     reduction = core.triangular_symmetry(6) if N == 6 else None
     res = core.seamless_integration(field, scale=12 / mesh.bounding_box_diagonal, reduction=reduction,
                                     round_singularities=round_singularities)
-    numerators, D = _exact_values(res, mesh, resolution=24)
+    numerators, D = exact_values(res, mesh, resolution=24)
     np.testing.assert_allclose(numerators / D, res.functions, atol=1e-6)
     U_pinv = np.linalg.pinv(res.reduction)
     checked = 0
@@ -89,14 +89,14 @@ def test_line_families():
 def test_exact_crossings_separate_nearly_coincident_isolines():
     """Two isolines of different families crossing 1e-15 apart inside one triangle: floating
     point would merge or misorder them, the exact arrangement keeps both crossings."""
-    from core.isoline_mesh import _crossing
+    from core.isoline_exact import crossing
 
     eps = Fraction(1, 10 ** 15)
     g1 = [Fraction(0), Fraction(2), Fraction(0)]          # u: 0 .. 2 along the first edge
     g2 = [Fraction(0), Fraction(0), Fraction(2)]          # v
     g3 = [Fraction(0), Fraction(2) + eps, Fraction(2)]    # u + v, tilted by eps
-    a = _crossing(g1, Fraction(1), g2, Fraction(1))
-    b = _crossing(g1, Fraction(1), g3, Fraction(2))
+    a = crossing(g1, Fraction(1), g2, Fraction(1))
+    b = crossing(g1, Fraction(1), g3, Fraction(2))
     assert a != b and sum(a) == 1 and sum(b) == 1
     # the two crossings differ by far less than double precision resolves around 0.5
     assert abs(float(a[1]) - float(b[1])) < 1e-14

@@ -518,6 +518,25 @@ def _open_cylinder(segments, rings, height):
     return core.TriMesh(V, np.r_[np.c_[a, b, b + segments], np.c_[a, b + segments, a + segments]])
 
 
+def _squared_distances_to_triangles(points, triangles):
+    """(k, m) float64 squared distances from every point (k, 3) to every triangle
+    (m, 3, 3), by brute force: the foot in the plane where it falls inside, else the
+    nearest point of the three sides."""
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    normal = np.cross(b - a, c - a)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    p = points[:, None, :]
+    foot = p - np.einsum("kmx,mx->km", p - a, normal)[..., None] * normal
+    inside = np.ones(foot.shape[:2], dtype=bool)
+    for u, v in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("kmx,mx->km", np.cross(v - u, foot - u), normal) >= 0
+    best = np.where(inside, np.sum((p - foot) ** 2, axis=2), np.inf)
+    for u, v in ((a, b), (b, c), (c, a)):
+        t = np.clip(np.einsum("kmx,mx->km", p - u, v - u) / np.sum((v - u) ** 2, axis=1), 0, 1)
+        best = np.minimum(best, np.sum((p - (u + t[..., None] * (v - u))) ** 2, axis=2))
+    return best
+
+
 @pytest.mark.parametrize("exact", [False, True])
 def test_closest_points_among_long_thin_triangles(exact):
     # the bench's open cylinder: triangles 30 times longer than wide, whose barycenters
@@ -526,22 +545,21 @@ def test_closest_points_among_long_thin_triangles(exact):
     rng = np.random.default_rng(5)
     t, z = rng.uniform(0, 2 * np.pi, 400), rng.uniform(-1.5, 1.5, 400)
     points = np.c_[np.cos(t), np.sin(t), z] * np.r_[rng.uniform(0.99, 1.01, 400)][:, None] ** [1, 1, 0]
-    everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
-    truth = np.array([core.surface_search._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
+    distances = _squared_distances_to_triangles(points, mesh.V[mesh.F])
+    truth = distances.min(axis=1)
     found = core.closest_points(mesh, points, exact=exact)
-    np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
+    np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-12)
     barycenters_only = mesh.barycenter_tree.query(points, k=16)[1]
-    assert np.any(core.surface_search._nearest_candidates(mesh, points, barycenters_only)[4] > truth + 1e-8)
+    assert np.any(np.take_along_axis(distances, barycenters_only, axis=1).min(axis=1) > truth + 1e-8)
 
 
 def test_exact_closest_points_certify_the_nearest_face():
     mesh = load_mesh("decimated-knight.off")  # large flat triangles next to small ones
     rng = np.random.default_rng(2)
     points = mesh.V[rng.choice(mesh.n_vertices, 300)] + rng.normal(size=(300, 3)) * 0.02 * mesh.bounding_box_diagonal
-    everything = np.broadcast_to(np.arange(mesh.n_faces), (1, mesh.n_faces))
-    truth = np.array([core.surface_search._nearest_candidates(mesh, p[None], everything)[4][0] for p in points])
+    truth = _squared_distances_to_triangles(points, mesh.V[mesh.F]).min(axis=1)
     found = core.closest_points(mesh, points, exact=True)
-    np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-15)
+    np.testing.assert_allclose(np.sum((found - points) ** 2, axis=1), truth, atol=1e-12)
 
 
 @pytest.mark.parametrize("exact", [False, True])
@@ -549,11 +567,10 @@ def test_closest_points_searched_in_parts_by_threads_are_the_same(exact):
     mesh = load_mesh("bumpy.off")
     rng = np.random.default_rng(7)
     points = mesh.V[rng.choice(mesh.n_vertices, 20_000)] + rng.normal(size=(20_000, 3)) * 0.01
-    assert len(points) > 2 * core.surface_search._CHUNK  # three parts
-    faces, feet, _ = core.surface_search._closest(mesh, points, 16, exact)
-    alone = [core.surface_search._closest_part(mesh, part, 16, exact) for part in np.array_split(points, 40)]
-    np.testing.assert_array_equal(feet, np.concatenate([q for _, q, _ in alone]))
-    np.testing.assert_array_equal(faces, np.concatenate([f for f, _, _ in alone]))
+    faces, feet = core.closest_faces_and_points(mesh, points, exact=exact)  # in parts, on two threads
+    alone = [core.closest_faces_and_points(mesh, part, exact=exact) for part in np.array_split(points, 40)]
+    np.testing.assert_array_equal(feet, np.concatenate([q for _, q in alone]))  # 500 points: one part, one thread
+    np.testing.assert_array_equal(faces, np.concatenate([f for f, _ in alone]))
 
 
 def test_the_boundary_is_fitted_like_the_surface():
