@@ -92,6 +92,7 @@ bench-remesh: $(BENCH)/ready
 bench: $(VENV311)/ready
 	$(VENV311)/bin/python bench/bench_foundation.py
 	$(VENV311)/bin/python bench/bench_design.py
+	$(VENV311)/bin/python bench/bench_integration.py
 
 clean:
 	rm -rf .venv out dist build
