@@ -28,7 +28,6 @@ from .matching import principal_matching
 from .trimesh import position_hash
 
 _STIFF_RADIUS = 0.5  # grid spacings around a cone whose fan turns wrongly after rounding
-_STIFFNESS = 100.0  # their weight in the fitting energy, against 1 elsewhere
 _LOCAL_RADIUS = 6.0  # grid spacings around them within which the map is then solved again
 _REROUNDED_FOLDS = 8  # faces left folded up to which the translations next to them are rounded again
 # a second rounding whose map folds over more than _FOLD_GROWTH times the first one's faces
@@ -249,8 +248,8 @@ class SeamlessIntegrator:
         (translations, rounded values and seam conditions kept exactly) until every face
         turns counter-clockwise (:func:`untangle`). Before that, the faces within half a
         grid spacing of a cone whose fan turns by the wrong angle after rounding are made
-        100 times stiffer and the map is solved again with the same integers, within
-        six grid spacings of those cones (the rest stays): the cone then moves a disc
+        ``stiffness`` times stiffer and the map is solved again with the same integers,
+        within six grid spacings of those cones (the rest stays): the cone then moves a disc
         instead of stretching a fan that is small on a fine mesh.
         ``flipped`` in the result counts the faces where that could not be done (0 on
         success). Needs n >= 2 functions.
@@ -260,6 +259,9 @@ class SeamlessIntegrator:
         perpendicular to the edge is constant, and rounded with the singular values (for
         N = 4 the polygons along the boundary then become quads). ``unrounded_boundary``
         counts the boundary vertices left off their isoline.
+    stiffness : float
+        With ``injective``: the weight, against 1 elsewhere, of the faces near cones whose
+        fans turn by the wrong angle after rounding (1: no stiffer disc).
 
     Attributes
     ----------
@@ -270,7 +272,7 @@ class SeamlessIntegrator:
     """
 
     def __init__(self, field, scale=1.0, integral=True, round_singularities=False, reduction=None, groups=None,
-                 lengths=False, density=None, injective=False, boundary_isolines=False):
+                 lengths=False, density=None, injective=False, boundary_isolines=False, stiffness=100.0):
         bundle = field.bundle
         if bundle.element_kind != "face":
             raise UnsupportedError("Seamless integration needs a face-based field.")
@@ -340,6 +342,7 @@ class SeamlessIntegrator:
         self.bundle, self.mesh, self.matched, self.cut, self.cut_edges = bundle, mesh, matched, cut, cut_edges
         self.nVc, self.nF, self.n_f_vars, self.scale = nVc, nF, n_f_vars, scale
         self.integral, self.round_singularities, self.injective = bool(integral), round_singularities, injective
+        self.stiffness = float(stiffness)
         self.A_full, self.b_full, self.base_C, self.gradients = A_full, b_full, base_C, gradients
         self.system, self.solved_x, self.lattice = system, x, lattice
         self._lattice_start = lattice.state() if lattice is not None else None
@@ -402,7 +405,8 @@ class SeamlessIntegrator:
                 # little), which then turns by the wrong angle; moving a disc with it
                 # costs more but keeps the fan's shape.
                 distance = cKDTree(mesh.V[wrong]).query(mesh.barycenters)[0]
-                masses = self.bundle.masses * np.where(distance < _STIFF_RADIUS / self.scale, _STIFFNESS, 1.0)
+                stiff = distance < _STIFF_RADIUS / self.scale
+                masses = self.bundle.masses * np.where(stiff, self.stiffness, 1.0)
                 A, b, reg = self._fitting(masses)
                 # every rounded value stays (some were only implied by the others), and
                 # so does everything further than _LOCAL_RADIUS from these cones

@@ -232,15 +232,16 @@ def test_a_fan_that_wraps_twice_is_a_branch_point():
         assert core.injectivity.branch_vertices(F, corners, cone)[0] == expected
 
 
-def test_cones_whose_fans_turn_wrongly_after_rounding_move_a_disc(monkeypatch):
+def test_cones_whose_fans_turn_wrongly_after_rounding_move_a_disc():
     # rounded at 30 lines across, some -1/4 cones of torus.rawfield sit on fans small
     # against the grid: the least-squares map bends the fan alone, which turns by pi / 2
     field = core.principal_matching(load_field("torus.rawfield"))
     mesh = field.bundle.mesh
     scale = 30 / mesh.bounding_box_diagonal
 
-    def integrate():
-        return core.seamless_integration(field, scale=scale, round_singularities=True, injective=True)
+    def integrate(stiffness=100.0):
+        return core.SeamlessIntegrator(field, scale, round_singularities=True, injective=True,
+                                       stiffness=stiffness).integrate()
 
     stiff = integrate()
     assert stiff.flipped == 0 and stiff.unrounded_singularities == 0
@@ -252,8 +253,7 @@ def test_cones_whose_fans_turn_wrongly_after_rounding_move_a_disc(monkeypatch):
     singular = np.isin(stiff.cut.to_original, field.sing_local_cycles)
     np.testing.assert_allclose(stiff.functions[singular], np.rint(stiff.functions[singular]), atol=1e-9)
     # without the stiffer disc untangling cannot turn those fans back
-    monkeypatch.setattr(core.seamless, "_STIFFNESS", 1.0)
-    assert integrate().flipped > 0
+    assert integrate(stiffness=1.0).flipped > 0
 
 
 def test_injectivity_leaves_fold_free_maps_alone():
