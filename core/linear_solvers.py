@@ -2,14 +2,13 @@
 
 ``scipy.sparse.linalg.splu`` with its default pivoting is 10-70x slower on Hermitian
 positive-definite systems than with a symmetric ordering and diagonal pivots. Its
-minimum-degree ordering can itself take seconds on some vertex or face numberings
-(18 s instead of 0.3 s on a 63k-face subdivided Suzanne), so the matrix is first
-permuted by reverse Cuthill-McKee, which removes that.
+minimum-degree ordering can itself take many times the factorization on some vertex or
+face numberings, so the matrix is first permuted by reverse Cuthill-McKee, which removes
+that.
 
 Large systems are factorized in single precision and solved to double precision by
-iterative refinement against the double-precision matrix: on a 256k-face connection
-Laplacian that is 2.2x faster and takes half the memory, and two refinement steps reach
-a relative residual of 1e-14. Where refinement stalls (an ill-conditioned system), the
+iterative refinement against the double-precision matrix: about twice as fast, in half
+the memory, and two refinement steps reach a relative residual of 1e-14. Where refinement stalls (an ill-conditioned system), the
 factorization is redone in double precision.
 
 :class:`ConstrainedSolver` solves equality-constrained least squares whose constraints

@@ -115,7 +115,7 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     (pure when they all are, and the boundary on isolines where asked), with the
     fallbacks of :func:`robust_seamless_integration`; DirectionalError where none works.
     Rounding again next to folds (``reround``) stays off: it removes a fold left here and
-    there for much longer runs (on the knight at 1,000 faces, 80% longer)."""
+    there for much longer runs."""
     found = robust_seamless_integration(field, scale=1.0 / spacing, round_singularities=True,
                                         boundary_isolines=align_boundary, injective=injective, density=density,
                                         reround=False, progress=progress)
@@ -179,13 +179,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         Relax a field that follows features, boundaries or guides towards unit length,
         with them kept as soft constraints (:func:`unit_power_field`): where they
         disagree its magnitude no longer fades, so its cones spread out instead of
-        gathering there. On organic shapes the quads come closer to squares (at 3,000
-        faces, mean angle deviation: Suzanne-63k 6.3 -> 4.1 degrees, Suzanne-15.7k
-        4.9 -> 3.6, the knight 8.4 -> 7.3); on CAD parts and along boundaries, where the
-        cones belong at the corners, it can do worse (vase 1.9 -> 2.2), and relaxing and
-        rounding the spread cones take longer (Suzanne-63k: about 1.3 s more). The fields as
-        designed remain the fallbacks. Fields on meshes without features are relaxed
-        always.
+        gathering there. On organic shapes the quads come closer to squares; on CAD parts
+        and along boundaries, where the cones belong at the corners, it can do worse, and
+        relaxing and rounding the spread cones take longer (``make bench-remesh`` measures
+        both, as its "even" rows). The fields as designed remain the fallbacks. Fields on
+        meshes without features are relaxed always.
     progress : callable(fraction, text), optional
         Called before every stage; an exception it raises stops the remeshing.
     tuning : RemeshTuning
