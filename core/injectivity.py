@@ -325,6 +325,8 @@ def _solve_region(energy, geometry, x, free, faces, tau, margin, max_iterations,
     holds on the faces that ``wrapping(y)`` ((k,) bool) has marked at any step (around
     branch points). ``checks``: (bad, wrapping) from :func:`_region_checks`; ``tau``
     (nF,) the target determinants' sizes."""
+    # One optimizer, long as a whole: its terms, steps and line search below are closures
+    # over the region's arrays, which split apart would each take a dozen of them.
     A, b, C, masses = energy.A, energy.b, energy.C, energy.masses
     var, gx, gy, target = geometry.var, geometry.gx, geometry.gy, geometry.target
     bad, wrapping = checks

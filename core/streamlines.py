@@ -50,6 +50,48 @@ def _cross(a, b):
     return (np.conj(a) * b).imag
 
 
+def _cross_face(bundle, unit, corners, origin, f, point, direction, entry_edge):
+    """One step of every live line: straight across its face ``f`` ((k,) int64) from
+    ``point`` ((k, 3)) along vector ``direction`` of ``unit`` ((nF, N) unit intrinsic
+    vectors), to the edge it leaves by (not ``entry_edge``, the one it came in by).
+
+    Returns (stuck (k,) bool: no exit, the exit point (k, 3), the exit edge (k,), the face
+    beyond it ((k,), -1 at the boundary), the heading (k, 3) extrinsic, and the vector
+    (k,) of the face beyond closest to the heading transported into it)."""
+    mesh = bundle.mesh
+    rows = np.arange(len(f))
+    z = bundle.to_intrinsic(f, point - origin[f])
+    w = unit[f, direction]
+    A = corners[f]
+    B = corners[f][:, [1, 2, 0]]
+    edge = B - A
+    denom = _cross(w[:, None], edge)
+    rel = A - z[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = _cross(rel, edge) / denom
+        s = _cross(rel, w[:, None]) / denom
+    is_entry = mesh.FE[f] == entry_edge[:, None]
+    valid = (np.abs(denom) > 1e-300) & (t > -1e-12) & (s >= -1e-9) & (s <= 1 + 1e-9) & ~is_entry
+    t = np.where(valid, t, np.inf)
+    j = np.argmin(t, axis=1)
+    t_exit = t[rows, j]
+    stuck = ~np.isfinite(t_exit) | (np.abs(w) == 0)
+    s_exit = np.clip(s[rows, j], 0.0, 1.0)
+    a = mesh.F[f, j]
+    b = mesh.F[f, (j + 1) % 3]
+    exit_point = mesh.V[a] + s_exit[:, None] * (mesh.V[b] - mesh.V[a])
+    e = mesh.FE[f, j]
+    other = np.where(mesh.EF[e, 0] == f, mesh.EF[e, 1], mesh.EF[e, 0])
+
+    # transport the direction into the next face and pick the closest vector there
+    w3 = bundle.to_extrinsic(f, w)
+    g = np.maximum(other, 0)
+    wg = bundle.to_intrinsic(g, w3)
+    score = (unit[g] * np.conj(wg)[:, None]).real
+    new_dir = np.argmax(score, axis=1)
+    return stuck, exit_point, e, other, w3, new_dir
+
+
 def trace_streamlines(
     field,
     n_seeds=None,
@@ -144,35 +186,9 @@ def trace_streamlines(
         if idx.size == 0:
             break
         f = face[idx]
-        z = bundle.to_intrinsic(f, point[idx] - origin[f])
-        w = unit[f, direction[idx]]
-        A = corners[f]
-        B = corners[f][:, [1, 2, 0]]
-        edge = B - A
-        denom = _cross(w[:, None], edge)
-        rel = A - z[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = _cross(rel, edge) / denom
-            s = _cross(rel, w[:, None]) / denom
-        is_entry = mesh.FE[f] == entry_edge[idx][:, None]
-        valid = (np.abs(denom) > 1e-300) & (t > -1e-12) & (s >= -1e-9) & (s <= 1 + 1e-9) & ~is_entry
-        t = np.where(valid, t, np.inf)
-        j = np.argmin(t, axis=1)
-        t_exit = t[np.arange(idx.size), j]
-        stuck = ~np.isfinite(t_exit) | (np.abs(w) == 0)
-        s_exit = np.clip(s[np.arange(idx.size), j], 0.0, 1.0)
-        a = mesh.F[f, j]
-        b = mesh.F[f, (j + 1) % 3]
-        exit_point = mesh.V[a] + s_exit[:, None] * (mesh.V[b] - mesh.V[a])
-        e = mesh.FE[f, j]
-        other = np.where(mesh.EF[e, 0] == f, mesh.EF[e, 1], mesh.EF[e, 0])
-
-        # transport the direction into the next face and pick the closest vector there
-        w3 = bundle.to_extrinsic(f, w)
+        stuck, exit_point, e, other, w3, new_dir = _cross_face(bundle, unit, corners, origin, f, point[idx],
+                                                               direction[idx], entry_edge[idx])
         g = np.maximum(other, 0)
-        wg = bundle.to_intrinsic(g, w3)
-        score = (unit[g] * np.conj(wg)[:, None]).real
-        new_dir = np.argmax(score, axis=1)
 
         point[idx] = np.where(stuck[:, None], point[idx], exit_point)
         rec_line.append(idx[~stuck])
