@@ -1,4 +1,18 @@
-"""Alignment sources: mesh edges turned into per-face constraint directions."""
+"""Alignment sources: mesh edges turned into per-face constraint directions.
+
+Example: directions along the rocker arm's sharp edges, one unit vector per face that touches one
+
+>>> import numpy as np
+>>> import core
+>>> rocker = core.read_mesh("../shared/data/rocker-arm1250.off")
+>>> mesh = core.TriMesh(rocker.V, rocker.F)
+>>> sharp = core.sharp_edges(mesh, np.radians(40))
+>>> faces, directions = core.edge_constraints(mesh, sharp)
+>>> bool(sharp.any()), directions.shape == (len(faces), 3)
+(True, True)
+>>> bool(np.allclose(np.linalg.norm(directions, axis=1), 1))
+True
+"""
 
 import numpy as np
 

@@ -1,4 +1,21 @@
-"""Combing a matched field, and cutting a mesh to a disc through its singularities."""
+"""Combing a matched field, and cutting a mesh to a disc through its singularities.
+
+Example: combed, bumpy's field matches identically off the seams; cut, its mesh is a disc
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.CartesianField.from_extrinsic(bundle, core.read_raw_field("../shared/data/bumpy.rawfield")[1])
+>>> matched = core.principal_matching(field)
+>>> combed, seams = core.combing(matched)
+>>> bool(np.all(combed.matching[~seams] == 0))
+True
+>>> cut = core.cut_mesh_with_field_singularities(matched)
+>>> core.TriMesh(cut.V, cut.F).euler_characteristic
+1
+"""
 
 from dataclasses import dataclass, replace
 

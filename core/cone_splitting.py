@@ -6,6 +6,18 @@ quad folded around a +3/4 cone, which no polygon mesh can hold. Such cones appea
 where a coarse mesh concentrates its curvature on one vertex. Here the excess index is
 moved to neighbouring vertices, cancelling negative cones first, and the field is turned
 by the smallest rotation that holds the new indices.
+
+Example: splitting keeps the indices' sum and leaves no cone above +1/4
+
+>>> import numpy as np
+>>> import core
+>>> knight = core.read_mesh("../shared/data/decimated-knight.off")
+>>> mesh = core.TriMesh(knight.V, knight.F)
+>>> faces, directions = core.edge_constraints(mesh, core.sharp_edges(mesh, np.radians(40)))
+>>> field = core.principal_matching(core.power_field(core.FaceTangentBundle(mesh), 4, faces, directions).to_raw())
+>>> split = core.split_cones(field)
+>>> int(split.sing_indices.sum()) == int(field.sing_indices.sum()), int(split.sing_indices.max())
+(True, 1)
 """
 
 import numpy as np

@@ -6,6 +6,16 @@ A 2^2 PolyVector (N = 4 with sign symmetry, roots ``u, v, -u, -v``) is deformed 
 the nearest conjugate field by alternating a local step, the closest conjugate pair in
 every face (normalised to unit vectors), and a global step, the smoothest PolyVector
 near those pairs, with the weight of "near" growing every iteration.
+
+Example: A few iterations bring the vase's 2^2 field closer to conjugate
+
+>>> import numpy as np
+>>> import core
+>>> vase = core.read_mesh("../shared/data/vase.off")
+>>> bundle = core.FaceTangentBundle(core.TriMesh(vase.V, vase.F))
+>>> result = core.conjugate_field(bundle, iterations=5)
+>>> bool(result.errors[-1] < result.errors[0])
+True
 """
 
 from dataclasses import dataclass

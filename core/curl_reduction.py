@@ -18,6 +18,19 @@ every step. A face whose new vectors would leave counter-clockwise order (or col
 moves only part of the way (halving, per face), and the field is rescaled to keep its
 mean squared length, so the curl cannot shrink by the field shrinking. The factorization
 is kept while the matching and the weights stay the same.
+
+Example: curl reduction lowers the largest PolyCurl of bumpy's field
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.CartesianField.from_extrinsic(bundle, core.read_raw_field("../shared/data/bumpy.rawfield")[1])
+>>> unit = core.CartesianField.from_raw(bundle, field.raw / np.abs(field.raw))
+>>> reduced = core.reduce_curl(unit, iterations=5)
+>>> bool(reduced.max_polycurl[-1] < reduced.max_polycurl[0])
+True
 """
 
 from dataclasses import dataclass

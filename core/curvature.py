@@ -1,4 +1,16 @@
-"""Principal curvature directions per face, from a fitted shape operator."""
+"""Principal curvature directions per face, from a fitted shape operator.
+
+Example: on a sphere of radius r both principal curvatures are about 1 / r
+
+>>> import numpy as np
+>>> import core
+>>> sphere = core.read_mesh("../shared/data/spherers.obj")
+>>> mesh = core.TriMesh(sphere.V, sphere.F)
+>>> radius = np.linalg.norm(mesh.V - mesh.V.mean(axis=0), axis=1).mean()
+>>> pc = core.principal_curvature(core.FaceTangentBundle(mesh))
+>>> bool(np.allclose(np.median(np.abs(pc.k_max)) * radius, 1, atol=0.1))
+True
+"""
 
 from dataclasses import dataclass
 

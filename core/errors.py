@@ -3,6 +3,16 @@
 Every error the core raises on bad input derives from :class:`DirectionalError`,
 so that callers (the Blender operators, scripts) can catch one type and show the
 message to a person. Messages say what is wrong and, where possible, where.
+
+Example: bad input raises an error of the core's own, naming the elements
+
+>>> import numpy as np
+>>> import core
+>>> try:
+...     core.TriMesh(np.zeros((3, 3)), [[0, 1, 2]])
+... except core.DirectionalError as error:
+...     print(type(error).__name__)
+DegenerateFaceError
 """
 
 

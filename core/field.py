@@ -1,4 +1,17 @@
-"""Cartesian directional fields on a tangent bundle."""
+"""Cartesian directional fields on a tangent bundle.
+
+Example: A field's extrinsic vectors read back as the same field
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.CartesianField.from_extrinsic(bundle, core.read_raw_field("../shared/data/bumpy.rawfield")[1])
+>>> again = core.CartesianField.from_extrinsic(bundle, field.extrinsic())
+>>> bool(np.allclose(again.raw, field.raw))
+True
+"""
 
 from dataclasses import dataclass, replace
 from typing import Optional

@@ -11,6 +11,21 @@ Formats (as Directional writes them):
 
 Numbers are tokenised with a regular expression, so a minus sign glued to the
 previous number (as in some shipped files) still reads correctly.
+
+Example: A ``.rawfield`` written at full precision reads back exactly
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.CartesianField.from_extrinsic(bundle, core.read_raw_field("../shared/data/bumpy.rawfield")[1])
+>>> import os, tempfile
+>>> path = os.path.join(tempfile.mkdtemp(), "bumpy.rawfield")
+>>> core.write_raw_field(path, field.extrinsic(), precision=17)
+>>> N, vectors = core.read_raw_field(path)
+>>> N, bool(np.array_equal(vectors, field.extrinsic()))
+(4, True)
 """
 
 import re

@@ -10,6 +10,17 @@ trace half ``s`` is a scalar and whose traceless part ``[[b, c], [c, -b]]`` is t
 degree-2 quantity ``beta = b + i c`` (``S z = beta conj(z)``), both harmonically with the
 constrained values fixed. The exponential of any symmetric matrix is positive definite,
 so W is everywhere.
+
+Example: A frame field through one frame keeps it there
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> result = core.frame_field(bundle, [0], [[1 + 0j, 0.5 + 1j]])
+>>> result.field.N, bool(np.allclose(np.sort_complex(result.field.raw[0]), np.sort_complex([1, 0.5 + 1j, -1, -0.5 - 1j])))
+(4, True)
 """
 
 from dataclasses import dataclass

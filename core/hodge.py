@@ -9,6 +9,19 @@ tangent vector field splits into mutually M-orthogonal parts
 exact (a gradient), coexact (curl-only) and harmonic (``G^T M h = 0`` and ``C h = 0``).
 The harmonic space of a closed surface of genus g has dimension 2g; with b > 0
 boundary loops (natural boundary conditions) it has dimension 2g + b - 1.
+
+Example: the three parts add up to the field
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.CartesianField.from_extrinsic(bundle, core.read_raw_field("../shared/data/bumpy.rawfield")[1])
+>>> v = field.raw[:, 0]
+>>> parts = core.hodge_decomposition(bundle, v)
+>>> bool(np.allclose(parts.exact + parts.coexact + parts.harmonic, v))
+True
 """
 
 from dataclasses import dataclass

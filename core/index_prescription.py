@@ -14,6 +14,18 @@ matching recovers the prescribed singularities wherever the rotations stay below
 pi / N per adjacency: an index of a whole turn (numerator N) around a one-ring of
 six faces exceeds that, and principal matching then sees it spread over several
 singularities (aliasing, as in Directional's tutorial example 202).
+
+Example: the singularities prescribed on the torus are the field's
+
+>>> import numpy as np
+>>> import core
+>>> torus = core.read_mesh("../shared/data/torus.obj")
+>>> mesh = core.TriMesh(torus.V, torus.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> result = core.index_prescription(bundle, 4, [0, 300], [1, -1])
+>>> matched = core.principal_matching(result.field)
+>>> sorted(zip(matched.sing_local_cycles.tolist(), matched.sing_indices.tolist()))
+[(0, 1), (300, -1)]
 """
 
 from dataclasses import dataclass

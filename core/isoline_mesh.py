@@ -14,6 +14,19 @@ Most triangles of a fine mesh hold no isoline or one or two that pass no corner:
 are cut directly, in numpy, from the exact ends of the isolines on their edges (whether
 two of them cross follows from the order of their ends around the triangle). The
 others go through the general arrangement, isoline by isoline.
+
+Example: the torus' integer isolines as a quad mesh
+
+>>> import numpy as np
+>>> import core
+>>> torus = core.read_mesh("../shared/data/torus.obj")
+>>> mesh = core.TriMesh(torus.V, torus.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.split_cones(core.principal_matching(core.power_field(bundle, 4).to_raw()))
+>>> uv = core.seamless_integration(field, scale=0.25 / np.sqrt(mesh.face_areas.mean()), round_singularities=True)
+>>> quads = core.mesh_isolines(uv, mesh)
+>>> bool(np.all(quads.face_degrees == 4)), quads.n_open_regions
+(True, 0)
 """
 
 from dataclasses import dataclass

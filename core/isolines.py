@@ -4,6 +4,20 @@ In every triangle the level ``f = k`` of a linear function is a segment between 
 edges. Segments are oriented with the gradient on their left, so that neighbouring
 triangles agree, then chained through their shared edge points into polylines; closed
 isolines come out as closed polylines (first point repeated at the end).
+
+Example: the integer levels of x - 1/2 on a grid, four straight lines across it
+
+>>> import numpy as np
+>>> import core
+>>> x, y = np.meshgrid(np.arange(5.0), np.arange(5.0), indexing="ij")
+>>> V = np.c_[x.ravel(), y.ravel(), np.zeros(25)]
+>>> i, j = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+>>> a = (i * 5 + j).ravel()
+>>> quads = list(np.c_[a, a + 5, a + 6, a + 1])
+>>> grid = core.TriMesh(V, np.r_[np.c_[a, a + 5, a + 6], np.c_[a, a + 6, a + 1]])
+>>> lines = core.isoline_polylines(grid.V, grid.F, grid.V[:, 0] - 0.5)
+>>> sorted({round(float(x), 9) for line in lines for x in line[:, 0]})
+[0.5, 1.5, 2.5, 3.5]
 """
 
 import numpy as np

@@ -1,4 +1,17 @@
-"""Matching of fields across adjacencies, effort, and the indices of cycles."""
+"""Matching of fields across adjacencies, effort, and the indices of cycles.
+
+Example: poincare-Hopf: the indices of bumpy's field add up to N times its Euler characteristic
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.CartesianField.from_extrinsic(bundle, core.read_raw_field("../shared/data/bumpy.rawfield")[1])
+>>> matched = core.principal_matching(field)
+>>> int(matched.sing_indices.sum()) == 4 * mesh.euler_characteristic
+True
+"""
 
 from dataclasses import replace
 

@@ -3,6 +3,23 @@
 Polygonal faces are triangulated on read (as a fan from the polygon's first
 corner) and a map from every triangle back to its polygon is returned, so that
 results can be written per original polygon.
+
+Example: an OBJ file written reads back as the same polygons
+
+>>> import numpy as np
+>>> import core
+>>> x, y = np.meshgrid(np.arange(5.0), np.arange(5.0), indexing="ij")
+>>> V = np.c_[x.ravel(), y.ravel(), np.zeros(25)]
+>>> i, j = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+>>> a = (i * 5 + j).ravel()
+>>> quads = list(np.c_[a, a + 5, a + 6, a + 1])
+>>> grid = core.TriMesh(V, np.r_[np.c_[a, a + 5, a + 6], np.c_[a, a + 6, a + 1]])
+>>> import os, tempfile
+>>> path = os.path.join(tempfile.mkdtemp(), "grid.obj")
+>>> core.write_mesh(path, V, quads)
+>>> again = core.read_mesh(path)
+>>> bool(np.array_equal(again.V, V)), len(again.faces), len(again.F)
+(True, 16, 32)
 """
 
 import numpy as np

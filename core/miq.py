@@ -11,6 +11,17 @@ of their faces. Period jumps on a spanning forest whose trees each hold one fixe
 are set to zero (the subtree below a tree edge can turn by whole periods instead). The
 other jumps are rounded greedily: solve the relaxed (real) problem, round the jumps that
 are nearest to an integer, fix them, solve again, until every jump is an integer.
+
+Example: the mixed-integer field's singularities obey Poincare-Hopf
+
+>>> import numpy as np
+>>> import core
+>>> torus = core.read_mesh("../shared/data/torus.obj")
+>>> mesh = core.TriMesh(torus.V, torus.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> result = core.mixed_integer_field(bundle, 4)
+>>> int(result.field.sing_indices.sum()) == 4 * mesh.euler_characteristic
+True
 """
 
 from dataclasses import dataclass

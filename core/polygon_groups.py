@@ -4,6 +4,20 @@ Blender meshes are mostly quads and n-gons, while the core works on their
 triangulation. A polygon holds a single set of vectors: its triangles' vectors are
 related by exact parallel transport across the polygon's internal diagonals, so a
 field stored once per polygon round-trips without loss.
+
+Example: two triangles per square, grouped back into the 16 squares
+
+>>> import numpy as np
+>>> import core
+>>> x, y = np.meshgrid(np.arange(5.0), np.arange(5.0), indexing="ij")
+>>> V = np.c_[x.ravel(), y.ravel(), np.zeros(25)]
+>>> i, j = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+>>> a = (i * 5 + j).ravel()
+>>> quads = list(np.c_[a, a + 5, a + 6, a + 1])
+>>> grid = core.TriMesh(V, np.r_[np.c_[a, a + 5, a + 6], np.c_[a, a + 6, a + 1]])
+>>> groups = core.polygon_groups(core.FaceTangentBundle(grid), np.r_[np.arange(16), np.arange(16)])
+>>> len(groups.reference), int(groups.internal.sum())
+(16, 16)
 """
 
 from dataclasses import dataclass

@@ -16,6 +16,18 @@ with ``m_f`` the tangent-space masses divided by their mean. The RoSy term pulls
 term to a target ``t`` is what the iterative schemes (conjugate fields) use, and a
 :class:`PolyVectorSolver` keeps its factorization for new targets. With sign symmetry
 (even N) only coefficients of even degree exist, so the roots come in pairs ``+-v``.
+
+Example: A hard constraint is a root of the PolyVector field
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> poly = core.polyvector_field(bundle, 4, [0], [[1.0, 0.0, 0.0]])
+>>> u = bundle.to_intrinsic([0], [[1.0, 0.0, 0.0]])[0]
+>>> bool(np.abs(poly.raw[0] - u / abs(u)).min() < 1e-6)
+True
 """
 
 import numpy as np

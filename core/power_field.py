@@ -5,6 +5,17 @@ An N-RoSy is stored as ``y = u ** N`` per tangent space. Its smoothness energy i
 ``E(y) = sum_a w_a |y_g - c_a^N y_f|^2`` over the adjacencies ``a = (f, g)``, with ``w``
 the bundle's connection weights and ``c`` its connection; ``E(y) = y^H L y`` with L the
 N-th power connection Laplacian.
+
+Example: the globally optimal field is normalised to sum(M |y|^2) = sum(M)
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> y = core.power_field(bundle, 4).data
+>>> bool(np.isclose(np.sum(bundle.masses * np.abs(y) ** 2), bundle.masses.sum()))
+True
 """
 
 import numpy as np

@@ -1,4 +1,19 @@
-"""Quality metrics of polygon (quad) meshes, against the surface they approximate."""
+"""Quality metrics of polygon (quad) meshes, against the surface they approximate.
+
+Example: A grid of squares measured against itself: right angles, no distance
+
+>>> import numpy as np
+>>> import core
+>>> x, y = np.meshgrid(np.arange(5.0), np.arange(5.0), indexing="ij")
+>>> V = np.c_[x.ravel(), y.ravel(), np.zeros(25)]
+>>> i, j = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+>>> a = (i * 5 + j).ravel()
+>>> quads = list(np.c_[a, a + 5, a + 6, a + 1])
+>>> grid = core.TriMesh(V, np.r_[np.c_[a, a + 5, a + 6], np.c_[a, a + 6, a + 1]])
+>>> q = core.mesh_quality(V, quads, grid, samples=1000)
+>>> q.n_faces, q.quad_fraction, q.irregular_vertices, q.mean_angle_deviation, q.hausdorff_symmetric < 1e-12
+(16, 1.0, 0, 0.0, True)
+"""
 
 from dataclasses import dataclass
 

@@ -1,4 +1,16 @@
-"""Field-aligned quad remeshing: field design, seamless integration, isoline meshing."""
+"""Field-aligned quad remeshing: field design, seamless integration, isoline meshing.
+
+Example: the torus remeshed to about 500 pure quads
+
+>>> import numpy as np
+>>> import core
+>>> torus = core.read_mesh("../shared/data/torus.obj")
+>>> mesh = core.TriMesh(torus.V, torus.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> result = core.quad_remesh(mesh, 500)
+>>> result.pure_quad, bool(400 < len(result.faces) < 600)
+(True, True)
+"""
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace

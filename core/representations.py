@@ -6,6 +6,16 @@ All vectors are complex numbers in the local basis of their tangent space:
 - power: (n,) complex128, ``u ** N`` for an N-RoSy ``{u e^(2 pi i k / N)}``;
 - PolyVector: (n, N) complex128 coefficients ``a_0 .. a_(N-1)`` of the monic polynomial
   ``z^N + a_(N-1) z^(N-1) + ... + a_0`` whose roots are the N vectors.
+
+Example: power and raw representations convert into each other
+
+>>> import numpy as np
+>>> import core
+>>> raw = np.exp(1j * (0.3 + np.arange(4) * np.pi / 2))[None, :]
+>>> bool(np.allclose(core.power_to_raw(core.raw_to_power(raw), 4), raw))
+True
+>>> bool(np.allclose(core.polyvector_to_raw(core.raw_to_polyvector(raw)), raw))
+True
 """
 
 import numpy as np

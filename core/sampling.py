@@ -1,4 +1,17 @@
-"""Sample points on a mesh: uniformly by area, or Poisson-disk (a minimum spacing)."""
+"""Sample points on a mesh: uniformly by area, or Poisson-disk (a minimum spacing).
+
+Example: area-uniform points lie on their faces
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> faces, points = core.sample_uniform(mesh, 100)
+>>> normals = mesh.face_normals[faces]
+>>> bool(np.allclose(np.einsum("ij,ij->i", points - mesh.V[mesh.F[faces, 0]], normals), 0))
+True
+"""
 
 import numpy as np
 from scipy.spatial import cKDTree

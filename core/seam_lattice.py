@@ -19,6 +19,16 @@ choice stays extendable to a full integer solution.
 
 :func:`seam_basis` eliminates the same conditions for the solver: every real solution
 as ``x = T y``, y the values at one copy per vertex and one translation per cut path.
+
+Example: two variables tied equal: fixing one determines the other
+
+>>> import numpy as np
+>>> from core.seam_lattice import SeamLattice
+>>> lattice = SeamLattice([0, 1], [[1], [1]])
+>>> lattice.fix(0, 3)
+>>> value, step = lattice.nearest([1], [2.6])
+>>> float(value[0]), int(step[0])
+(3.0, 0)
 """
 
 from dataclasses import dataclass

@@ -9,6 +9,18 @@ permutation and a translation: ``Q_m f(p_g) = f(p_f) + tau_e`` at both end point
 where ``Q_m = U^+ P_m U`` and ``(P_m F)_k = F_(k+m)``. Minimised is
 ``sum_faces area * sum_k |grad F_k - scale * u_k|^2``. Integer ``tau`` (fully seamless)
 makes the integer isolines of the functions connect across the cut.
+
+Example: fully seamless: the torus' translations across the cut are integers
+
+>>> import numpy as np
+>>> import core
+>>> torus = core.read_mesh("../shared/data/torus.obj")
+>>> mesh = core.TriMesh(torus.V, torus.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.principal_matching(core.power_field(bundle, 4).to_raw())
+>>> result = core.seamless_integration(field, scale=0.25 / np.sqrt(mesh.face_areas.mean()))
+>>> bool(np.allclose(result.translations, np.rint(result.translations), atol=1e-9))
+True
 """
 
 from concurrent.futures import ThreadPoolExecutor

@@ -1,4 +1,17 @@
-"""Streamlines of face-based directional fields, traced for every direction."""
+"""Streamlines of face-based directional fields, traced for every direction.
+
+Example: streamlines of bumpy's field, N lines from every seed
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> field = core.CartesianField.from_extrinsic(bundle, core.read_raw_field("../shared/data/bumpy.rawfield")[1])
+>>> lines = core.trace_streamlines(field, seed=1)
+>>> len(lines.line_seed) % 4, bool(np.all(np.diff(lines.offsets) >= 1))
+(0, True)
+"""
 
 from dataclasses import dataclass
 

@@ -12,6 +12,17 @@ coarse ones: the fine functions are seamless with the same rotations and transla
 their gradient is curl-free across every fine edge, and the singularities stay on the
 coarse singular vertices (which keep their ids). The geometry itself is refined by
 Loop's scheme on the uncut mesh (or linearly, keeping the coarse surface).
+
+Example: loop subdivision averages: every row of its matrix sums to 1
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> L = core.loop_matrix(mesh)
+>>> L.shape == (mesh.n_vertices + mesh.n_edges, mesh.n_vertices), bool(np.allclose(L.sum(axis=1), 1))
+(True, True)
 """
 
 from dataclasses import dataclass

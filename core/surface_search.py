@@ -1,5 +1,14 @@
 """Nearest points on triangle surfaces: the covers, trees and frames that searches cache
-on a mesh, and the searches themselves (on faces, and on chosen edges)."""
+on a mesh, and the searches themselves (on faces, and on chosen edges).
+
+Example: the nearest point of a tilted square to a point above it
+
+>>> import numpy as np
+>>> import core
+>>> square = core.TriMesh(np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]]), np.array([[0, 1, 2], [0, 2, 3]]))
+>>> core.closest_points(square, [[0.25, 0.5, 2.0], [3.0, 0.5, 0.0]]).tolist()
+[[0.25, 0.5, 0.0], [1.0, 0.5, 0.0]]
+"""
 
 from concurrent.futures import ThreadPoolExecutor
 from functools import cached_property

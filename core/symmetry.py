@@ -7,6 +7,17 @@ power ``y = z^N`` becomes ``alpha_f^N conj(y)``. A symmetric power field has one
 unknown per pair of mirror spaces, and on a space that is its own mirror (it straddles
 the plane) one real unknown: its power lies on the line ``e^(i arg(alpha^N) / 2) R``.
 The smoothness energy is minimised over that real subspace.
+
+Example: bumpy is mirror-symmetric in x: every face has its mirror image
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> mirror = core.mirror_symmetry(bundle, [0, 0, 0], [1, 0, 0])
+>>> bool(np.array_equal(mirror.mirror[mirror.mirror], np.arange(bundle.n_spaces)))
+True
 """
 
 from dataclasses import dataclass

@@ -18,6 +18,18 @@ holds the curvature enclosed by every cycle as an angle (not reduced modulo
 ``exp(i cycle_curvature[c])``. For local cycles and boundary loops the
 curvatures add up to 2 pi chi (discrete Gauss-Bonnet), so indices on local
 cycles plus boundary loops add up to N chi for an N-field.
+
+Example: vectors in a face's plane go to its local basis and back unchanged
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.FaceTangentBundle(mesh)
+>>> e = mesh.V[mesh.F[:, 1]] - mesh.V[mesh.F[:, 0]]
+>>> z = bundle.to_intrinsic(np.arange(mesh.n_faces), e)
+>>> bool(np.allclose(bundle.to_extrinsic(np.arange(mesh.n_faces), z), e))
+True
 """
 
 import numpy as np

@@ -18,6 +18,15 @@ of the face tangent bundle, oriented ``EF[e, 0] -> EF[e, 1]``.
 Vertices that no face references are kept (indices stay as given) but take no
 part in the topology: they are not counted in the Euler characteristic and
 belong to no component.
+
+Example: A tetrahedron: Euler characteristic 2, genus 0, no boundary
+
+>>> import numpy as np
+>>> import core
+>>> tetrahedron = core.TriMesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]]),
+...                            np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]]))
+>>> tetrahedron.euler_characteristic, tetrahedron.genus, len(tetrahedron.boundary_loops)
+(2, 0, 0)
 """
 
 from functools import cached_property

@@ -1,4 +1,18 @@
-"""Vertex-based intrinsic tangent bundle: one tangent space per vertex (its cone)."""
+"""Vertex-based intrinsic tangent bundle: one tangent space per vertex (its cone).
+
+Example: one tangent space per vertex; Poincare-Hopf holds on it too
+
+>>> import numpy as np
+>>> import core
+>>> bumpy = core.read_mesh("../shared/data/bumpy.off")
+>>> mesh = core.TriMesh(bumpy.V, bumpy.F)
+>>> bundle = core.VertexTangentBundle(mesh)
+>>> bundle.n_spaces == mesh.n_vertices
+True
+>>> field = core.principal_matching(core.power_field(bundle, 4).to_raw())
+>>> int(field.cycle_indices.sum()) == 4 * mesh.euler_characteristic
+True
+"""
 
 import numpy as np
 import scipy.sparse as sp

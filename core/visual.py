@@ -1,5 +1,13 @@
 """Geometry and colours for showing fields, without any viewer: glyph meshes, colour maps,
-and Directional's singularity palette."""
+and Directional's singularity palette.
+
+Example: colours for a 4-field's vectors and for singularities
+
+>>> import numpy as np
+>>> import core
+>>> core.direction_colors(4).shape, core.singularity_colors(np.array([-1, 1]), 4).shape
+((4, 3), (2, 3))
+"""
 
 import numpy as np
 

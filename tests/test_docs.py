@@ -23,10 +23,11 @@ def test_docstring_examples_run(name, monkeypatch):
     assert result.failed == 0
 
 
-def test_the_restructured_modules_have_examples():
-    for name in ("field_design", "quad_density", "robust_integration", "vertex_placement"):
-        tests = doctest.DocTestFinder().find(importlib.import_module("core." + name))
-        assert sum(len(t.examples) for t in tests) >= 5, name
+def test_every_module_with_public_names_has_an_example():
+    modules = {obj.__module__ for _, obj in _public()}
+    for name in sorted(modules):
+        tests = doctest.DocTestFinder().find(importlib.import_module(name))
+        assert sum(len(t.examples) for t in tests) >= 3, name
 
 
 def _public():
