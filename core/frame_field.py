@@ -19,7 +19,8 @@ Example: A frame field through one frame keeps it there
 >>> mesh = core.TriMesh(bumpy.V, bumpy.F)
 >>> bundle = core.FaceTangentBundle(mesh)
 >>> result = core.frame_field(bundle, [0], [[1 + 0j, 0.5 + 1j]])
->>> result.field.N, bool(np.allclose(np.sort_complex(result.field.raw[0]), np.sort_complex([1, 0.5 + 1j, -1, -0.5 - 1j])))
+>>> frame = np.sort_complex(result.field.raw[0])
+>>> result.field.N, bool(np.allclose(frame, np.sort_complex([1, 0.5 + 1j, -1, -0.5 - 1j])))
 (4, True)
 """
 
