@@ -70,7 +70,7 @@ def split_cones(field, max_index=1, cancel_within=None, prescription=None):
     row_of = bundle.element_to_local_cycle
     EV = mesh.EV
     A = sp.coo_matrix((np.ones(2 * len(EV)), (EV.ravel(), EV[:, ::-1].ravel())),
-                      shape=(mesh.n_vertices, mesh.n_vertices)).tocsr()
+                      shape=(len(mesh.V), len(mesh.V))).tocsr()
     defect = mesh.angle_defects
     tie = position_hash(mesh, mesh.V)  # equal indices and defects: by position, not number
     high = np.flatnonzero(old > max_index)

@@ -257,7 +257,7 @@ def _region_checks(gx, gy, var, surface, winding, reference, faces):
     vertex of every corner on the uncut surface; winding, reference as for
     :func:`not_injective`.
     """
-    n_vertices = surface.max() + 1
+    n_vertices = len(winding[1]) if winding is not None else surface.max() + 1  # loose vertices count too
     chosen = np.zeros(len(surface), dtype=bool)
     chosen[faces] = True
     ring = _grow(surface, chosen, 1, n_vertices)

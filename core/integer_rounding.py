@@ -381,7 +381,7 @@ def rerounding_choices(mesh, cut, cut_edges, n, n_f_vars, solved, rounded, folde
     and each is offered once. Rounded again are these translations and the values at
     these vertices.
     """
-    near = np.zeros(mesh.n_vertices, dtype=bool)
+    near = np.zeros(len(mesh.V), dtype=bool)
     near[mesh.F[folded].ravel()] = True
     near[mesh.F[near[mesh.F].any(axis=1)].ravel()] = True
     edges = np.flatnonzero(near[mesh.EV[cut_edges]].any(axis=1))

@@ -130,7 +130,7 @@ class _Points:
 
     def __init__(self, mesh):
         self.mesh = mesh
-        nV, nF = mesh.n_vertices, mesh.n_faces
+        nV, nF = len(mesh.V), mesh.n_faces
         face = np.zeros(nV, dtype=np.int64)
         corner = np.zeros(nV, dtype=np.int64)
         face[mesh.F.ravel()] = np.repeat(np.arange(nF), 3)
@@ -509,7 +509,7 @@ def _parameter_corners(integration, mesh):
     values = integration.functions
     if values.shape[1] < 2:
         return np.zeros(0, dtype=np.int64)
-    angle = angle_sums(mesh.F, values[integration.cut.F][:, :, :2], mesh.n_vertices)
+    angle = angle_sums(mesh.F, values[integration.cut.F][:, :, :2], len(mesh.V))
     return np.flatnonzero(mesh.is_boundary_vertex & (angle < 0.75 * np.pi))
 
 

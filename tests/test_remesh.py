@@ -632,3 +632,18 @@ def test_knife_edges_keep_output_vertices_on_them():
     assert snapped.pure_quad and q_snapped.manifold and q_snapped.flipped_faces == 0
     assert on_knife(snapped.V) > 2 * on_knife(crossing.V)
     assert q_snapped.hausdorff_symmetric < 0.85 * q_crossing.hausdorff_symmetric
+
+
+@pytest.mark.parametrize("where", ["first", "last"])
+def test_a_loose_vertex_changes_nothing(where):
+    # a vertex no face uses (left over from modelling) is kept in V but takes no part:
+    # arrays over vertices have len(V) entries, not the count of used ones
+    mesh = load_mesh("torus.obj")
+    loose = np.array([[10.0, 10.0, 10.0]])
+    if where == "first":
+        with_loose = core.TriMesh(np.r_[loose, mesh.V], mesh.F + 1)
+    else:
+        with_loose = core.TriMesh(np.r_[mesh.V, loose], mesh.F)
+    plain, result = core.quad_remesh(mesh, 500), core.quad_remesh(with_loose, 500)
+    assert result.pure_quad and len(result.faces) == len(plain.faces)
+    np.testing.assert_allclose(np.sort(result.V, axis=0), np.sort(plain.V, axis=0), atol=1e-9)
