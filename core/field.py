@@ -65,7 +65,7 @@ class CartesianField:
             raise FieldError(f"Unknown field kind '{self.kind}'; expected one of {FIELD_KINDS}.")
         if int(self.N) < 1:
             raise FieldError(f"N must be at least 1, got {self.N}.")
-        data = self.bundle.check_field_shape(np.asarray(self.data, dtype=np.complex128))
+        data = self.bundle.check_field_shape(np.array(self.data, dtype=np.complex128))  # a copy of the caller's
         expected = (self.bundle.n_spaces,) if self.kind == "power" else (self.bundle.n_spaces, self.N)
         if data.shape != expected:
             raise FieldError(f"A {self.kind} field with N={self.N} needs shape {expected}, got {data.shape}.")

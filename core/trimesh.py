@@ -107,7 +107,7 @@ class TriMesh(TriangleSearch):
     """
 
     def __init__(self, V, F):
-        V = np.asarray(V, dtype=np.float64)
+        V = np.array(V, dtype=np.float64)  # a copy: the caller's array stays theirs, and writable
         F = np.asarray(F)
         if F.size == 0 or V.size == 0:
             raise MeshError("The mesh is empty: it has no faces.")

@@ -112,3 +112,19 @@ def test_bad_meshes_raise_clear_errors(case):
     with pytest.raises(error, match=words):
         core.TriMesh(V, F)
     assert issubclass(error, core.DirectionalError)
+
+
+def test_the_callers_arrays_are_neither_changed_nor_frozen():
+    # a TriMesh and a field keep copies: the caller's arrays stay writable, and changing
+    # them afterwards changes neither
+    V, F = tetrahedron()
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    mesh = core.TriMesh(V, F)
+    assert V.flags.writeable
+    V[0] = [5.0, 5.0, 5.0]
+    assert np.array_equal(mesh.V[0], [0.0, 0.0, 0.0])
+    bundle = core.FaceTangentBundle(mesh)
+    raw = np.ones((mesh.n_faces, 4), dtype=np.complex128)
+    field = core.CartesianField.from_raw(bundle, raw)
+    raw[:] = 2.0
+    assert np.all(field.raw == 1.0) and raw.flags.writeable
