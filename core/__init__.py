@@ -21,6 +21,7 @@ from .errors import (
     NonOrientableError,
     OrientationError,
     SettingsError,
+    SingularSystemError,
     UnsupportedError,
 )
 from .field import CartesianField

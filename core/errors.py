@@ -55,3 +55,9 @@ class UnsupportedError(DirectionalError):
 class SettingsError(DirectionalError):
     """Settings that do not go together or that the method does not take (an unknown
     method, symmetry with curvature alignment, a frame field with N other than 4...)."""
+
+
+class SingularSystemError(FieldError):
+    """A linear system of the computation is singular: the mesh (or one of its parts) is
+    too small or too thin for it (a few triangles, needle triangles), or the constraints
+    leave nothing to solve for."""

@@ -25,9 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
-from .linear_solvers import ConstrainedSolver, regularizer
+from .errors import SingularSystemError
+from .linear_solvers import ConstrainedSolver, lu, regularizer
 
 _MAX_PENALTY = 1e6  # the fold penalty's weight grows fourfold per step up to this
 
@@ -291,7 +291,7 @@ def _null_space_projector(C):
     if C.shape[0] == 0:
         return lambda v: v
     M = (C @ C.T).tocsc()
-    lu = spla.splu(M + regularizer(M) * sp.identity(M.shape[0], format="csc"), permc_spec="MMD_AT_PLUS_A")
+    factor = lu(M + regularizer(M) * sp.identity(M.shape[0], format="csc"), permc_spec="MMD_AT_PLUS_A")
 
     def project(v):
         rhs = C @ v
@@ -300,7 +300,7 @@ def _null_space_projector(C):
             r = rhs - M @ y
             if np.abs(r).max() <= 1e-15 * max(np.abs(rhs).max(), 1e-300):
                 break
-            y += lu.solve(r)
+            y += factor.solve(r)
         return v - C.T @ y
 
     return project
@@ -404,7 +404,7 @@ def _solve_region(energy, geometry, x, free, faces, tau, margin, max_iterations,
         H = H.tocsr()
         try:  # the solver factorizes at its first solve
             solution = ConstrainedSolver(H, Cz, -g, np.zeros(Cz.shape[0]), regularizer(H)).solve()
-        except RuntimeError:  # an exactly singular factorization: no step (see line_search)
+        except SingularSystemError:  # no step (see line_search)
             return np.full(len(y), np.nan)
         full = np.zeros(len(y))
         full[z] = onto_constraints(solution)

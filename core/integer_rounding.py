@@ -16,6 +16,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from .elimination import null_space_basis
+from .errors import SingularSystemError
 from .linear_solvers import ConstrainedSolver, regularizer
 
 _REROUNDINGS = 8  # second roundings tried at most
@@ -307,7 +308,7 @@ class SeamSystem:
             return self.solver.solve(fixed_cols, fixed_vals)
         try:
             return self.basis @ self.solver.solve(fixed_cols, fixed_vals)
-        except RuntimeError:  # SuperLU: a singular factor
+        except SingularSystemError:  # the reduced system: the constrained one may not be
             self.basis, self.solver = None, self._constrained()
             return self.solver.solve(fixed_cols, fixed_vals)
 

@@ -21,12 +21,27 @@ from scipy.linalg import lu_factor, lu_solve
 import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from .errors import SingularSystemError
+
 SINGLE_PRECISION_FROM = 200_000  # unknowns
 _SINGLE = {np.dtype(np.float64): np.float32, np.dtype(np.complex128): np.complex64}
 
 
+def lu(B, **options):
+    """SuperLU of a sparse matrix, with an exactly singular one reported as the core's
+    :class:`SingularSystemError` rather than SuperLU's RuntimeError."""
+    try:
+        return spla.splu(B, **options)
+    except RuntimeError as error:
+        if "singular" not in str(error):
+            raise
+        raise SingularSystemError(f"A linear system of {B.shape[0]} unknowns is singular: the mesh, or a part "
+                                  "of it, is too small or too thin for this computation (a few triangles, "
+                                  "needle triangles).") from error
+
+
 def _splu(B):
-    return spla.splu(B, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    return lu(B, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
 
 
 class Factorization:
@@ -190,7 +205,7 @@ class ConstrainedSolver:
         self.m = Cb.shape[0]
         K = sp.bmat([[self.A, Cb.T], [Cb, -self.reg * sp.identity(self.m)]], format="csc")
         # without constraints K = A is positive definite: symmetric pivots suit it
-        self._lu = _splu(K) if self.m == 0 else spla.splu(K, permc_spec="COLAMD")
+        self._lu = _splu(K) if self.m == 0 else lu(K, permc_spec="COLAMD")
         self._forward = (_ForwardColumns(self._lu) if self.m == 0 and np.array_equal(self._lu.perm_r, self._lu.perm_c)
                          else None)
         self._true = sp.bmat([[self.A, Cb.T], [Cb, None]], format="csr")

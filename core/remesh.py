@@ -20,7 +20,7 @@ import numpy as np
 
 from .alignment import sharp_edges
 from .cone_splitting import split_cones
-from .errors import DirectionalError, FieldError
+from .errors import DirectionalError, FieldError, SettingsError
 from .field_design import MAX_TURN, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
@@ -207,8 +207,13 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     quad-dominant (a few other polygons) and ``message`` says so; no exception is raised
     for that.
     """
-    if int(target_faces) < 4:
-        raise FieldError("Ask for at least 4 faces.")
+    try:
+        target = float(target_faces)
+    except (TypeError, ValueError):
+        raise SettingsError(f"The target face count must be a number, not {target_faces!r}.") from None
+    if not np.isfinite(target) or target < 4:
+        raise SettingsError(f"Ask for at least 4 faces (got {target_faces!r}).")
+    target_faces = int(target)
     report = progress or (lambda fraction, text: None)
     times = {}
     t = time.perf_counter()

@@ -49,6 +49,7 @@ from .errors import (
 # A face whose doubled area is below this fraction of its longest edge squared
 # has an angle of about 1e-12 radians or less: no tangent plane can be trusted.
 _DEGENERATE_RATIO = 1e-12
+_LARGEST_COORDINATE = 1e75  # to the fourth power (products of areas in the solvers) it still fits a float64
 
 
 def _readonly(a):
@@ -107,12 +108,21 @@ class TriMesh(TriangleSearch):
     """
 
     def __init__(self, V, F):
-        V = np.array(V, dtype=np.float64)  # a copy: the caller's array stays theirs, and writable
-        F = np.asarray(F)
-        if F.size == 0 or V.size == 0:
+        try:
+            V = np.array(V, dtype=np.float64)  # a copy: the caller's array stays theirs, and writable
+            F = np.asarray(F)
+        except (TypeError, ValueError) as error:
+            raise MeshError(f"Vertex positions and face indices must be numbers: {error}.") from None
+        if F.size == 0:
             raise MeshError("The mesh is empty: it has no faces.")
+        if V.size == 0:
+            raise MeshError(f"The mesh has {len(F)} faces but no vertex positions.")
         if V.ndim != 2 or V.shape[1] != 3:
             raise MeshError(f"Vertex positions must be an (n, 3) array, got shape {V.shape}.")
+        largest = np.abs(V[np.isfinite(V)]).max(initial=0.0)
+        if largest > _LARGEST_COORDINATE:
+            raise MeshError(f"Vertex coordinates reach {largest:.3g}: areas and angles overflow at that size; "
+                            "scale the mesh down.")
         if F.ndim != 2 or F.shape[1] != 3:
             raise MeshError(
                 f"Faces must be an (n, 3) array of vertex indices (triangles), got shape {F.shape}."

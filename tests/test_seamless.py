@@ -521,7 +521,7 @@ def test_a_failed_reduced_factorization_falls_back_to_the_constrained_system(mon
     reduced = core.seamless_integration(field, **kwargs)
 
     def singular(B):
-        raise RuntimeError("Factor is exactly singular")
+        raise core.SingularSystemError("Factor is exactly singular")
 
     monkeypatch.setattr(linear_solvers, "_splu", singular)  # the reduced system's symmetric factorization
     fallen_back = core.seamless_integration(field, **kwargs)
