@@ -95,18 +95,19 @@ class SeamLattice:
     def __init__(self, variables, basis):
         self.variables = np.asarray(variables, dtype=np.int64)
         self._row = {int(v): k for k, v in enumerate(self.variables)}
-        self.basis = np.ascontiguousarray(basis, dtype=np.int64)
+        self.basis = np.array(basis, dtype=np.int64)
         self.offset = np.zeros(len(self.variables), dtype=np.int64)
+        self._spent = 0  # columns of ``basis`` zeroed by fix, not yet dropped
 
     @property
     def rank(self):
-        return self.basis.shape[1]
+        return self.basis.shape[1] - self._spent
 
     def state(self):
-        return self.offset.copy(), self.basis.copy()
+        return self.offset.copy(), self.basis.copy(), self._spent
 
     def restore(self, state):
-        self.offset, self.basis = state[0].copy(), state[1].copy()
+        self.offset, self.basis, self._spent = state[0].copy(), state[1].copy(), state[2]
 
     def nearest(self, variables, values):
         """Admissible values nearest ``values`` ((k,) float64) of the given variables, and
@@ -135,9 +136,15 @@ class SeamLattice:
         if rest:
             raise ValueError("value not admissible")
         self.offset = self.offset + y * B[:, c]
-        self.basis = np.delete(B, c, axis=1)
-        if np.abs(self.basis).max(initial=0) > INT64_SAFE or np.abs(self.offset).max(initial=0) > INT64_SAFE:
+        # the column is spent: zeroed in place (a zero column changes neither the lattice
+        # nor any gcd), and the spent ones dropped once they are half of the basis, so
+        # that a fix costs what its own columns do, not a copy of the whole basis
+        B[:, c] = 0
+        self._spent += 1
+        if np.abs(B[:, cols]).max(initial=0) > INT64_SAFE or np.abs(self.offset).max(initial=0) > INT64_SAFE:
             raise FieldError("Rounding to integers failed: the seam lattice's coefficients grew too large.")
+        if 2 * self._spent > B.shape[1]:
+            self.basis, self._spent = B[:, np.any(B != 0, axis=0)], 0
 
 
 def _gcd_column(M, row, cols, *also):
