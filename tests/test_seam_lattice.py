@@ -47,3 +47,22 @@ def test_elimination_pivots_on_unit_coefficients_only():
     expressions, hard = eliminate([{0: 1, 1: -1, 2: -1}, {1: 2, 3: -2}], 4)
     assert list(expressions) == [0] and expressions[0] == {1: 1, 2: 1}
     assert hard == [{1: 2, 3: -2}]
+
+
+def test_fixing_values_one_at_a_time_in_any_order_gives_the_same_lattice():
+    # a random integer lattice of rank 6 over 10 variables, four of them fixed one at a
+    # time in two orders: the spent columns are dropped along the way, and the values
+    # every variable may still take are the same
+    rng = np.random.default_rng(4)
+    basis = rng.integers(-2, 3, size=(10, 6))
+    point = basis @ rng.integers(-3, 4, size=6)  # a lattice point, so its values are admissible
+    found = []
+    for order in ([0, 1, 2, 3], [2, 0, 3, 1]):
+        lattice = SeamLattice(np.arange(10), basis)
+        for v in order:
+            lattice.fix(v, int(point[v]))
+        assert lattice.basis.shape[1] <= 2 * max(lattice.rank, 1)
+        near, steps = lattice.nearest(np.arange(10), point + 0.4)
+        found.append((lattice.rank, near.tolist(), steps.tolist()))
+    assert found[0] == found[1]
+    assert found[0][1][:4] == point[:4].tolist() and found[0][2][:4] == [0, 0, 0, 0]
