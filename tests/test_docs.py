@@ -4,7 +4,6 @@
 import doctest
 import inspect
 import importlib
-import os
 import pkgutil
 
 import pytest
