@@ -38,6 +38,7 @@ from .field_io import (
 )
 from .matching import curl, curl_matching, effort_to_indices, principal_matching, with_matching
 from .cone_splitting import split_cones
+from .decimation import Decimation, decimate
 from .hodge import (
     HodgeDecomposition,
     HodgeSolver,

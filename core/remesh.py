@@ -20,6 +20,7 @@ import numpy as np
 
 from .alignment import sharp_edges
 from .cone_splitting import split_cones
+from .decimation import decimate
 from .errors import DirectionalError, FieldError, SettingsError
 from .field_design import MAX_TURN, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
@@ -27,6 +28,7 @@ from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .quad_density import quad_density
 from .robust_integration import robust_seamless_integration
+from .surface_search import closest_faces_and_points, closest_on_edges, closest_points
 from .tangent_bundle import FaceTangentBundle
 from .vertex_placement import VertexPlacement, place_vertices
 
@@ -45,11 +47,18 @@ class RemeshTuning:
         :func:`remesh_fields`).
     placement : VertexPlacement
         Where the vertices go after meshing (see :func:`place_vertices`).
+    proxy_faces_per_quad, proxy_min_faces : int
+        The coarse proxy the field is designed, integrated and meshed on has this many
+        triangles per target quad, and at least the minimum; it is used for inputs of
+        more than twice as many (see :func:`decimate`), and the quads are then placed on
+        the input.
     """
 
     cancel_within: float = 0.5
     max_turn: float = MAX_TURN
     placement: VertexPlacement = VertexPlacement()
+    proxy_faces_per_quad: int = 8
+    proxy_min_faces: int = 20_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,7 +78,8 @@ class QuadRemesh:
     singularities : int
         Singularities of the field that was meshed.
     times : dict
-        Seconds per stage ("field", "integration", "meshing").
+        Seconds per stage ("simplification" on dense inputs, "field", "integration",
+        "meshing").
     """
 
     V: np.ndarray
@@ -136,6 +146,28 @@ def _integrate(field, spacing, align_boundary, density, injective, progress):
     return integration, bool(found.round_singularities and off_grid == 0)
 
 
+def _proxy(mesh, n_faces, exact, detected, align_boundary, guide_faces, progress):
+    """(proxy TriMesh of about n_faces, its exact and detected edges, its guide faces):
+    the input simplified with its exactly followed edges and its sharp edges as feature
+    chains (see :func:`decimate`), the guide faces moved to the proxy faces nearest them."""
+    simplified = decimate(mesh, n_faces // 2, np.where(exact, 1, np.where(detected, 2, 0)), progress)
+    proxy = simplified.mesh
+    proxy_exact = (simplified.features == 1) | (proxy.is_boundary_edge & align_boundary)
+    if guide_faces is not None:
+        guide_faces = closest_faces_and_points(proxy, mesh.barycenters[np.asarray(guide_faces)])[0]
+    return proxy, proxy_exact, simplified.features == 2, guide_faces
+
+
+def _onto_input(mesh, proxy, polygons):
+    """(n, 3) float64: the polygons' vertices moved from the proxy onto the input, those
+    on the proxy's boundary onto the input's boundary."""
+    V = closest_points(mesh, polygons.V)
+    on_boundary = _on_boundary(proxy, polygons)
+    if on_boundary.any():
+        V[on_boundary] = closest_on_edges(mesh, mesh.is_boundary_edge, polygons.V[on_boundary])
+    return V
+
+
 def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=True, curvature_weight=0.0,
                 feature_edges=None, guide_faces=None, guide_directions=None, symmetry=None, adaptive=0.0,
                 chord_tolerance=0.008, fit_surface=True, injective=True, relax_field=False, progress=None,
@@ -146,7 +178,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     grid points and meshed along the integer isolines. Then output vertices move onto the
     input's spike tips near them, the quads are squared up on the surface (vertices on the
     boundary and near creases and tips stay), those bent over spikes straightened, and
-    the vertices fitted to the surface (``fit_surface``).
+    the vertices fitted to the surface (``fit_surface``). On inputs much denser than the
+    target all but the placing runs on a coarse proxy of the input (see
+    :func:`~core.decimation.decimate` and ``RemeshTuning.proxy_faces_per_quad``), so
+    that its cost is set by the target; the vertices are placed on the input itself.
 
     Parameters
     ----------
@@ -216,9 +251,6 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     target_faces = int(target)
     report = progress or (lambda fraction, text: None)
     times = {}
-    t = time.perf_counter()
-    report(0.0, "designing the field")
-    bundle = FaceTangentBundle(mesh)
     spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
     exact = np.zeros(mesh.n_edges, dtype=bool)  # followed edge by edge
     if align_boundary:
@@ -226,14 +258,26 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if feature_edges is not None:
         exact |= np.asarray(feature_edges, dtype=bool)
     detected = sharp_edges(mesh, sharp_angle) if sharp_angle is not None else np.zeros(mesh.n_edges, dtype=bool)
+    # where the field is designed, integrated and meshed, and the edges it follows there
+    surface, surface_exact, surface_detected, surface_guides = mesh, exact, detected, guide_faces
+    proxy_faces = max(tuning.proxy_faces_per_quad * target_faces, tuning.proxy_min_faces)
+    if mesh.n_faces > 2 * proxy_faces:
+        t = time.perf_counter()
+        surface, surface_exact, surface_detected, surface_guides = _proxy(
+            mesh, proxy_faces, exact, detected, align_boundary, guide_faces,
+            lambda fraction, text: report(0.1 * fraction, text))
+        times["simplification"] = time.perf_counter() - t
+    t = time.perf_counter()
+    report(0.1, "designing the field")
+    bundle = FaceTangentBundle(surface)
     with ThreadPoolExecutor(max_workers=1) as pool:
         # the field's factorization releases the GIL: the quad density is found, the cone
         # splitting's system factorized and the input's closest-point search built meanwhile
-        density = pool.submit(quad_density, mesh, bundle, spacing, adaptive, chord_tolerance)
+        density = pool.submit(quad_density, surface, bundle, spacing, adaptive, chord_tolerance)
         prescription = pool.submit(lambda: IndexPrescriptionSolver(bundle, 4).prepare_rotations())
         search = pool.submit(lambda: (mesh.face_cover.levels, mesh.edge_frames))
-        designs = remesh_fields(bundle, spacing, exact, detected, guide_faces, guide_directions, curvature_weight,
-                                symmetry, relax_field, tuning.max_turn)
+        designs = remesh_fields(bundle, spacing, surface_exact, surface_detected, surface_guides, guide_directions,
+                                curvature_weight, symmetry, relax_field, tuning.max_turn)
         density, prescription = density.result(), prescription.result()
         search.result()
     times["field"] = time.perf_counter() - t
@@ -263,9 +307,10 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
 
     t = time.perf_counter()
     report(0.7, "meshing the isolines")
-    polygons = mesh_isolines(integration, mesh)
+    polygons = mesh_isolines(integration, surface)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
-    V = place_vertices(mesh, polygons.V, polygons.faces, spacing, exact, detected, fit_surface, tuning.placement)
+    V = polygons.V if surface is mesh else _onto_input(mesh, surface, polygons)
+    V = place_vertices(mesh, V, polygons.faces, spacing, exact, detected, fit_surface, tuning.placement)
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0
@@ -273,7 +318,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if pure_quad:
         message = f"{len(degrees)} quads."
     else:
-        on_boundary = _on_boundary(mesh, polygons)
+        on_boundary = _on_boundary(surface, polygons)
         along = sum(1 for f, d in zip(polygons.faces, degrees) if d != 4 and on_boundary[f].any())
         message = (f"Quad-dominant: {100 * quads:.1f}% of {len(degrees)} faces are quads"
                    + (f"; {along} of the other polygons lie along the boundary" if along else "")
