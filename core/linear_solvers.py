@@ -17,7 +17,7 @@ grow one batch at a time (the rounding of seamless integration).
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import LinAlgError, cholesky, lu_factor, lu_solve, solve_triangular
 import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
@@ -163,7 +163,8 @@ class ConstrainedSolver:
     The base system K = [[A, C^T, E^T], [C, -reg I, 0], [E, 0, -reg I]] (E: variables fixed
     when it was factorized) is quasi-definite. Variables fixed later enter through a dense
     Schur complement ``S = E_p K^-1 E_p^T`` over them, whose entries are computed once per
-    variable; past ``max_pending`` of them the base is factorized again with all of them.
+    variable, and whose Cholesky factor grows by the rows of the variables each solve
+    adds; past ``max_pending`` of them the base is factorized again with all of them.
     Without constraints K = A is factorized with symmetric pivots, and S comes from sparse
     forward solves (:class:`_ForwardColumns`); otherwise from full solves. Iterative
     refinement against the unregularised system makes the result exact for consistent,
@@ -174,7 +175,7 @@ class ConstrainedSolver:
     are ``fixing @ x``.
     """
 
-    def __init__(self, A, C, b, d, reg, max_pending=300, fixing=None):
+    def __init__(self, A, C, b, d, reg, max_pending=1000, fixing=None):
         self.A, self.C, self.b, self.d, self.reg = A, C, b, d, reg
         self.n = A.shape[0]
         self.fixing = sp.identity(self.n, format="csr") if fixing is None else sp.csr_matrix(fixing)
@@ -183,7 +184,7 @@ class ConstrainedSolver:
         self._first = None  # the first factorization's state, once another replaced it
 
     _STATE = ("m", "_lu", "_forward", "_true", "_true_abs", "_rhs", "_rhs_solution", "_base", "_slot", "_schur",
-              "_columns")
+              "_columns", "_cholesky")
 
     def rewind(self):
         """Go back to the first factorization, as if the solver were new: a sequence of
@@ -195,7 +196,7 @@ class ConstrainedSolver:
                 setattr(self, name, value)
             self._first = None
         if self._base is not None:
-            self._slot, self._schur, self._columns = {}, np.empty((0, 0)), None
+            self._slot, self._schur, self._columns, self._cholesky = {}, np.empty((0, 0)), None, None
 
     def _factor(self, cols, vals):
         if self._base is not None and self._first is None:
@@ -215,6 +216,7 @@ class ConstrainedSolver:
         self._base = list(cols)
         self._slot = {}  # variable j -> its row and column in self._schur
         self._schur = np.empty((0, 0))  # E_j K^-1 E_i^T for every variable with a slot
+        self._cholesky = None  # (pending variables, lower Cholesky factor of their Schur system)
         self._columns = None  # with _forward: L^-1 P E_j^T, (n, slots) sparse
 
     def _schur_slots(self, cols):
@@ -240,6 +242,35 @@ class ConstrainedSolver:
             for i, j in enumerate(missing):
                 self._slot[j] = used + i
         return np.array([self._slot[j] for j in cols], dtype=np.int64)
+
+    def _schur_factor(self, cols):
+        """A solver of the (regularised) Schur system over the pending variables ``cols``.
+
+        S is positive semi-definite; its Cholesky factor is kept and, when the next
+        pending variables begin with the same ones (the rounding fixes more and more),
+        extended by their rows alone: the cost of a solve grows with the variables it adds,
+        not with all the pending ones. Where Cholesky fails (S singular to working
+        precision: redundant constraints) S is factorized by LU, regularised as a whole.
+        """
+        slots = self._schur_slots(cols)
+        S = self._schur[np.ix_(slots, slots)]
+        known, L = self._cholesky if self._cholesky is not None else ([], np.zeros((0, 0)))
+        p = len(known)
+        if p > len(cols) or cols[:p] != known:
+            p, L = 0, np.zeros((0, 0))
+        try:
+            lower = solve_triangular(L, S[:p, p:], lower=True) if p else np.zeros((0, len(cols)))
+            rest = S[p:, p:] - lower.T @ lower
+            corner = cholesky(rest + 1e-13 * max(np.abs(np.diag(S)).max(), 1e-300) * np.eye(len(cols) - p),
+                              lower=True)
+        except LinAlgError:
+            self._cholesky = None
+            factor = lu_factor(S + 1e-13 * np.abs(S).max() * np.eye(len(cols)))
+            return lambda r: lu_solve(factor, r)
+        full = np.zeros((len(cols), len(cols)))
+        full[:p, :p], full[p:, :p], full[p:, p:] = L, lower.T, corner
+        self._cholesky = (list(cols), full)
+        return lambda r: solve_triangular(full, solve_triangular(full, r, lower=True), lower=True, trans="T")
 
     def solve(self, fixed_cols=(), fixed_vals=()):
         fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)
@@ -273,17 +304,13 @@ class ConstrainedSolver:
         vals = np.asarray(fixed_vals[nb:], dtype=float)
         k = len(cols)
         E = self.fixing[cols]
-        S = None
-        if k:
-            slots = self._schur_slots(cols)
-            S = self._schur[np.ix_(slots, slots)]
-            S = lu_factor(S + 1e-13 * np.abs(S).max() * np.eye(k))
+        schur_solve = self._schur_factor(cols) if k else None
 
         def apply(r1, r2, z0=None):
             z0 = self._lu.solve(r1) if z0 is None else z0
             if not k:
                 return z0.copy(), np.zeros(0)
-            mu = lu_solve(S, E @ z0[:self.n] - r2)
+            mu = schur_solve(E @ z0[:self.n] - r2)
             load = np.zeros(self.n + self.m)
             load[:self.n] = E.T @ mu
             return z0 - self._lu.solve(load), mu

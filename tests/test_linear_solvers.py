@@ -1,0 +1,73 @@
+"""The constrained solver the rounding uses (core.linear_solvers.ConstrainedSolver): solves
+with more and more fixed values, and some released again, against a direct solve of the
+system with the fixed values eliminated."""
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+import core.linear_solvers as linear_solvers
+from conftest import load_mesh
+from core.linear_solvers import ConstrainedSolver
+
+
+def graph_laplacian_system(name):
+    """(A SPD sparse, b): the vertex graph Laplacian of a shared mesh plus a small mass."""
+    mesh = load_mesh(name)
+    n = mesh.n_vertices
+    W = sp.coo_matrix((np.ones(2 * mesh.n_edges), (np.r_[mesh.EV[:, 0], mesh.EV[:, 1]],
+                                                   np.r_[mesh.EV[:, 1], mesh.EV[:, 0]])), shape=(n, n)).tocsr()
+    A = (sp.diags(np.asarray(W.sum(axis=1)).ravel() + 1e-3) - W).tocsr()
+    return A, np.random.default_rng(3).normal(size=n)
+
+
+def eliminated(A, b, cols, vals):
+    """The minimiser of x^T A x / 2 - b^T x with x[cols] = vals, by eliminating them."""
+    x = np.zeros(A.shape[0])
+    x[cols] = vals
+    free = np.setdiff1d(np.arange(A.shape[0]), cols)
+    x[free] = spla.spsolve(A[free][:, free].tocsc(), b[free] - A[free][:, cols] @ np.asarray(vals))
+    return x
+
+
+def test_growing_and_shrinking_fixed_sets_match_a_direct_solve_and_extend_the_schur_factor(monkeypatch):
+    A, b = graph_laplacian_system("bumpy.off")
+    n = A.shape[0]
+    sizes = []
+    original = linear_solvers.cholesky
+
+    def counted(S, **kwargs):
+        sizes.append(S.shape[0])
+        return original(S, **kwargs)
+
+    monkeypatch.setattr(linear_solvers, "cholesky", counted)
+    solver = ConstrainedSolver(A, sp.csr_matrix((0, n)), b, np.zeros(0), 1e-12)
+    factorizations = []
+    factor = solver._factor
+    monkeypatch.setattr(solver, "_factor", lambda *a: (factorizations.append(1), factor(*a)))
+    np.testing.assert_allclose(solver.solve(), spla.spsolve(A.tocsc(), b), atol=1e-9, rtol=0)
+    order = np.random.default_rng(5).permutation(n)
+    values = np.random.default_rng(6).integers(-3, 4, n).astype(float)
+    cols, batches = [], [7, 13, 40, 2, 90]
+    for batch in batches:  # the rounding fixes more and more
+        cols += order[len(cols):len(cols) + batch].tolist()
+        x = solver.solve(cols, values[cols])
+        np.testing.assert_allclose(x, eliminated(A, b, cols, values[cols]), atol=1e-9, rtol=0)
+    assert len(factorizations) == 1  # the first solve's, without fixed values
+    assert sizes == batches  # each solve factorized only the Schur rows it added
+    # a release (some fixed values dropped from the middle) refactors the small Schur system only
+    cols = cols[:20] + cols[60:]
+    x = solver.solve(cols, values[cols])
+    np.testing.assert_allclose(x, eliminated(A, b, cols, values[cols]), atol=1e-9, rtol=0)
+    assert len(factorizations) == 1 and sizes[-1] == len(cols)
+
+
+def test_redundant_fixed_values_fall_back_on_an_lu_of_the_schur_system():
+    # the same variable fixed twice at the same value: S is singular, Cholesky fails
+    A, b = graph_laplacian_system("torus.obj")
+    n = A.shape[0]
+    solver = ConstrainedSolver(A, sp.csr_matrix((0, n)), b, np.zeros(0), 1e-12, fixing=sp.vstack(
+        [sp.identity(n, format="csr"), sp.csr_matrix(([1.0], ([0], [5])), shape=(1, n))], format="csr"))
+    solver.solve()
+    x = solver.solve([5, 9, n], [1.0, -2.0, 1.0])
+    np.testing.assert_allclose(x, eliminated(A, b, [5, 9], [1.0, -2.0]), atol=1e-8, rtol=0)
