@@ -88,6 +88,7 @@ $(BENCH)/ready: requirements/bench-remesh.txt
 
 bench-remesh: $(BENCH)/ready
 	$(BENCH)/bin/python bench/bench_remesh.py
+	$(BENCH)/bin/python bench/bench_remesh.py dense
 
 bench: $(VENV311)/ready
 	$(VENV311)/bin/python bench/bench_foundation.py

@@ -5,6 +5,11 @@ process so that its peak memory is its own. Prints one table per mesh.
 
 Usage (in an environment with bpy, scipy and pyinstantmeshes; `make bench-remesh`):
     python bench/bench_remesh.py [target_faces [mesh ...]]
+    python bench/bench_remesh.py dense     # the dense inputs at 5,000 quads
+
+A mesh is a Blender primitive (suzanne-L: Suzanne with L levels of subdivision surface),
+a file of ../shared/data, or such a file with every triangle split in 4 L times
+("rocker-arm1250.off*4": the same surface, features kept).
 """
 
 import json
@@ -22,6 +27,7 @@ sys.path.insert(0, ROOT)
 
 MESHES = ["suzanne-2", "suzanne-3", "uv-sphere", "torus", "open-cylinder",
           "bumpy.off", "decimated-knight.off", "rocker-arm1250.off", "spherers.obj", "torus.obj"]
+DENSE = ["suzanne-4", "suzanne-5", "rocker-arm1250.off*4"]  # 252k, 1.0M and 320k triangles
 METHODS = ["directional", "directional-even", "quadriflow", "instant-meshes"]
 
 
@@ -30,12 +36,24 @@ def blender_mesh(name):
     import bpy
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    if name.endswith((".off", ".obj")):
+    if name.split("*")[0].endswith((".off", ".obj")):
         import core
+        from core.subdivision import loop_matrix, split_faces
 
-        pm = core.read_mesh(os.path.join(DATA, name))
+        file, levels = (name.split("*") + ["0"])[:2]
+        pm = core.read_mesh(os.path.join(DATA, file))
+        V, F = pm.V, pm.F
+        for _ in range(int(levels)):
+            m = core.TriMesh(V, F)
+            V, F = loop_matrix(m, smooth=False) @ m.V, split_faces(m)
         mesh = bpy.data.meshes.new(name)
-        mesh.from_pydata([tuple(v) for v in pm.V], [], [list(map(int, f)) for f in pm.faces])
+        mesh.vertices.add(len(V))
+        mesh.vertices.foreach_set("co", np.asarray(V, np.float32).ravel())
+        mesh.loops.add(F.size)
+        mesh.loops.foreach_set("vertex_index", np.asarray(F, np.int32).ravel())
+        mesh.polygons.add(len(F))
+        mesh.polygons.foreach_set("loop_start", np.arange(0, F.size, 3, dtype=np.int32))
+        mesh.update(calc_edges=True)
         ob = bpy.data.objects.new(name, mesh)
         bpy.context.scene.collection.objects.link(ob)
     else:
@@ -64,8 +82,11 @@ def blender_mesh(name):
         bpy.ops.mesh.quads_convert_to_tris()
         bpy.ops.object.mode_set(mode='OBJECT')
     me = ob.data
-    V = np.array([v.co[:] for v in me.vertices])
-    F = np.array([p.vertices[:] for p in me.polygons])
+    V = np.empty(3 * len(me.vertices), np.float32)
+    me.vertices.foreach_get("co", V)
+    F = np.empty(3 * len(me.polygons), np.int32)
+    me.polygons.foreach_get("vertices", F)
+    V, F = V.reshape(-1, 3).astype(np.float64), F.reshape(-1, 3).astype(np.int64)
     # The triangles come in the order their source gives (the file's, or Blender's). Blender
     # hands the UV sphere's back in an order that differs from run to run: QuadriFlow's and
     # Instant Meshes' results vary with it; ours does not depend on the order.
@@ -77,7 +98,7 @@ def run_one(mesh_name, method, target):
 
     ob, V, F = blender_mesh(mesh_name)
     reference = core.TriMesh(V, F)
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     if method.startswith("directional"):
         result = core.quad_remesh(reference, target, relax_field=method == "directional-even")
         out_V, out_F, note = result.V, result.faces, result.message
@@ -107,17 +128,18 @@ def run_one(mesh_name, method, target):
         else:
             out_F = [np.asarray(f) for f in tris]
         note = ""
-    seconds = time.perf_counter() - t
+    seconds, cpu = time.perf_counter() - t, time.process_time() - cpu
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     q = core.mesh_quality(out_V, out_F, reference, samples=100_000)
-    return dict(mesh=mesh_name, method=method, seconds=seconds, peak_mb=peak, triangles=len(F), note=note,
+    return dict(mesh=mesh_name, method=method, seconds=seconds, cpu=cpu, peak_mb=peak, triangles=len(F), note=note,
                 reference_chi=reference.euler_characteristic,
                 **q.__dict__)
 
 
 def main(target, meshes=MESHES):
     print(f"\nQuad remeshers at {target} target faces (Hausdorff in % of the bounding-box diagonal; "
-          "peak memory of the whole process, Blender included)")
+          "peak memory of the whole process, Blender included; wall and CPU seconds; "
+          f"load average at the start {os.getloadavg()[0]:.2f})")
     for mesh_name in meshes:
         rows = []
         for method in METHODS:
@@ -128,13 +150,13 @@ def main(target, meshes=MESHES):
         tri = next((r["triangles"] for r in rows if "triangles" in r), "?")
         chi = next((r["reference_chi"] for r in rows if "reference_chi" in r), "?")
         print(f"\n{mesh_name} ({tri} triangles, chi {chi})")
-        print(f"{'method':<16}{'time s':>8}{'peak MB':>9}{'faces':>7}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
+        print(f"{'method':<16}{'wall s':>8}{'CPU s':>8}{'peak MB':>9}{'faces':>7}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
               f"{'minJ':>7}{'meanJ':>7}{'H1%':>7}{'H2%':>7}{'flip':>6}{'manif':>6}{'chi':>5}{'genus':>6}")
         for r in rows:
             if "error" in r:
                 print(f"{r['method']:<16}failed: {r['error'].strip().splitlines()[-1] if r['error'].strip() else '?'}")
                 continue
-            print(f"{r['method']:<16}{r['seconds']:>8.2f}{r['peak_mb']:>9.0f}{r['n_faces']:>7}"
+            print(f"{r['method']:<16}{r['seconds']:>8.2f}{r['cpu']:>8.2f}{r['peak_mb']:>9.0f}{r['n_faces']:>7}"
                   f"{100 * r['quad_fraction']:>8.1f}{r['irregular_vertices']:>7}{r['mean_angle_deviation']:>8.2f}"
                   f"{r['min_scaled_jacobian']:>7.2f}{r['mean_scaled_jacobian']:>7.3f}"
                   f"{100 * r['hausdorff_to_reference']:>7.2f}{100 * r['hausdorff_symmetric']:>7.2f}"
@@ -145,5 +167,7 @@ def main(target, meshes=MESHES):
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "--one":
         print(json.dumps(run_one(sys.argv[2], sys.argv[3], int(sys.argv[4]))))
+    elif sys.argv[1:2] == ["dense"]:
+        main(5000, DENSE)
     else:
         main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000, sys.argv[2:] or MESHES)
