@@ -94,6 +94,7 @@ bench: $(VENV311)/ready
 	$(VENV311)/bin/python bench/bench_foundation.py
 	$(VENV311)/bin/python bench/bench_design.py
 	$(VENV311)/bin/python bench/bench_integration.py
+	$(VENV311)/bin/python bench/bench_rounding.py
 
 clean:
 	rm -rf .venv out dist build

@@ -26,6 +26,8 @@ True
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 from .trimesh import TriMesh
 
@@ -171,7 +173,7 @@ class _State:
         along = np.zeros(len(E), bool)
         if len(ends):
             chain_keys = np.sort(ends, axis=1) @ np.array([n, 1])
-            along = np.isin(E[:, 0] * n + E[:, 1], chain_keys)
+            along[np.searchsorted(E[:, 0] * n + E[:, 1], chain_keys)] = True  # E is sorted
             # nor where the chain's two neighbours are joined by the chain too: the
             # collapse would merge two chain edges
             half = np.r_[ends, ends[:, ::-1]]
@@ -280,9 +282,8 @@ def _edges(F, n):
     each has, (n,) bool the vertices of edges with more than two faces or two faces that
     run it the same way)."""
     a, b = F.ravel(), F[:, [1, 2, 0]].ravel()
-    key = np.minimum(a, b) * n + np.maximum(a, b)
-    order = np.argsort(key)
-    key, forward = key[order], (a < b)[order]
+    coded = np.sort(2 * (np.minimum(a, b) * n + np.maximum(a, b)) + (a < b))  # the direction in the lowest bit
+    key, forward = coded >> 1, coded & 1
     start = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
     counts = np.diff(np.r_[start, len(key)])
     ahead = np.add.reduceat(forward, start)
@@ -295,17 +296,13 @@ def _edges(F, n):
 
 def _vertex_faces(F, n):
     """(indptr, faces): the faces of every vertex, CSR."""
-    v = F.ravel()
-    order = np.argsort(v, kind="stable")
-    return np.r_[0, np.cumsum(np.bincount(v, minlength=n))], order // 3
+    grouped = sp.csr_matrix((np.arange(F.size) // 3, (F.ravel(), np.arange(F.size))), shape=(n, F.size))
+    return grouped.indptr, grouped.data
 
 
 def _component_sizes(E, n):
     """(n,) int64: vertices in every vertex's connected component."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    _, label = connected_components(coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n)), directed=False)
+    _, label = connected_components(sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n)), directed=False)
     return np.bincount(label)[label]
 
 
@@ -314,10 +311,11 @@ class _Adjacency:
 
     def __init__(self, E, n):
         source = np.r_[E[:, 0], E[:, 1]]
-        order = np.argsort(source, kind="stable")
-        self.source, self.neighbour = source[order], np.r_[E[:, 1], E[:, 0]][order]
+        grouped = sp.csr_matrix((np.arange(len(source)), (source, np.r_[E[:, 1], E[:, 0]])), shape=(n, n))
+        order = grouped.data  # the half-edges grouped by the vertex they leave
+        self.source, self.neighbour = source[order], grouped.indices
         self.edge, self.end = order % len(E), order // len(E)  # the edge of every half-edge, and its end
-        self.indptr = np.r_[0, np.cumsum(np.bincount(source, minlength=n))]
+        self.indptr = grouped.indptr
         self.n = n
         self.order = np.random.default_rng(0).permutation(n).astype(np.float64)
 
