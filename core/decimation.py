@@ -78,7 +78,7 @@ def decimate(mesh, n_vertices, features=None, progress=None):
         A positive label on every edge of a feature chain to keep (chains of different
         labels meet at fixed vertices); the boundary is kept always.
     progress : callable(fraction, text), optional
-        Called every round; an exception it raises stops the decimation.
+        Called twice every round; an exception it raises stops the decimation.
 
     Returns
     -------
@@ -90,9 +90,10 @@ def decimate(mesh, n_vertices, features=None, progress=None):
     state = _State(mesh, mesh.EV[keep], labels[keep])
     start = state.n
     while state.n > n_vertices:
-        if progress is not None:
-            progress(1.0 - (state.n - n_vertices) / max(start - n_vertices, 1), "simplifying the mesh")
-        if not state.collapse_round(state.n - n_vertices):
+        done = 1.0 - (state.n - n_vertices) / max(start - n_vertices, 1)
+        report = (lambda: progress(done, "simplifying the mesh")) if progress is not None else (lambda: None)
+        report()
+        if not state.collapse_round(state.n - n_vertices, report):
             break
     proxy = TriMesh(mesh.V[state.origin], state.F)
     return Decimation(proxy, state.origin, state.edge_labels(proxy))
@@ -117,8 +118,9 @@ class _State:
     def n(self):
         return len(self.P)
 
-    def collapse_round(self, wanted):
-        """Collapse up to ``wanted`` vertices at once; False when none could go."""
+    def collapse_round(self, wanted, halfway):
+        """Collapse up to ``wanted`` vertices at once; False when none could go.
+        ``halfway()`` is called between finding the collapses and making them."""
         n, E = self.n, self.E
         neighbours = _Adjacency(E, n)
         movable, allowed = self._chain_rules(E)
@@ -132,6 +134,7 @@ class _State:
         # (costs vary smoothly: by cost alone few vertices would come first among their neighbours)
         has = choice >= 0
         cheap = np.quantile(cost[choice[has]], _CHEAP_QUANTILE) if has.any() else 0.0
+        halfway()
         vertex_faces = _vertex_faces(self.F, n)
         chosen, taken, targeted = [], np.zeros(n, bool), np.zeros(n, bool)
         for _ in range(4):

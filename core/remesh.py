@@ -232,7 +232,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         both, as its "even" rows). The fields as designed remain the fallbacks. Fields on
         meshes without features are relaxed always.
     progress : callable(fraction, text), optional
-        Called before every stage; an exception it raises stops the remeshing.
+        Called before every stage and within the long ones (simplifying, integrating,
+        placing the vertices); an exception it raises stops the remeshing.
     tuning : RemeshTuning
         Tuned constants (cone cancelling, feature turning, vertex placement).
 
@@ -249,7 +250,13 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if not np.isfinite(target) or target < 4:
         raise SettingsError(f"Ask for at least 4 faces (got {target_faces!r}).")
     target_faces = int(target)
-    report = progress or (lambda fraction, text: None)
+    whole = progress or (lambda fraction, text: None)
+    proxy_faces = max(tuning.proxy_faces_per_quad * target_faces, tuning.proxy_min_faces)
+    simplify = mesh.n_faces > 2 * proxy_faces
+    report = whole  # the stages on the surface meshed
+    if simplify:  # simplifying takes most of the time: half the bar, the other stages the rest
+        whole(0.0, "simplifying the mesh")
+        report = lambda fraction, text: whole(0.5 + 0.5 * fraction, text)
     times = {}
     spacing = np.sqrt(mesh.face_areas.sum() / int(target_faces))
     exact = np.zeros(mesh.n_edges, dtype=bool)  # followed edge by edge
@@ -260,15 +267,14 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     detected = sharp_edges(mesh, sharp_angle) if sharp_angle is not None else np.zeros(mesh.n_edges, dtype=bool)
     # where the field is designed, integrated and meshed, and the edges it follows there
     surface, surface_exact, surface_detected, surface_guides = mesh, exact, detected, guide_faces
-    proxy_faces = max(tuning.proxy_faces_per_quad * target_faces, tuning.proxy_min_faces)
-    if mesh.n_faces > 2 * proxy_faces:
+    if simplify:
         t = time.perf_counter()
         surface, surface_exact, surface_detected, surface_guides = _proxy(
             mesh, proxy_faces, exact, detected, align_boundary, guide_faces,
-            lambda fraction, text: report(0.1 * fraction, text))
+            lambda fraction, text: whole(0.5 * fraction, text))
         times["simplification"] = time.perf_counter() - t
     t = time.perf_counter()
-    report(0.1, "designing the field")
+    report(0.0, "designing the field")
     bundle = FaceTangentBundle(surface)
     with ThreadPoolExecutor(max_workers=1) as pool:
         # the field's factorization releases the GIL: the quad density is found, the cone
@@ -310,7 +316,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     polygons = mesh_isolines(integration, surface)
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
     V = polygons.V if surface is mesh else _onto_input(mesh, surface, polygons)
-    V = place_vertices(mesh, V, polygons.faces, spacing, exact, detected, fit_surface, tuning.placement)
+    V = place_vertices(mesh, V, polygons.faces, spacing, exact, detected, fit_surface, tuning.placement,
+                       lambda fraction, text: report(0.8 + 0.2 * fraction, text))
     times["meshing"] = time.perf_counter() - t
     degrees = polygons.face_degrees
     quads = float(np.mean(degrees == 4)) if len(degrees) else 0.0

@@ -84,7 +84,8 @@ class VertexPlacement:
     fit_to_input_vertices: bool = True
 
 
-def place_vertices(mesh, V, faces, spacing, exact, detected, fit_surface=True, placement=VertexPlacement()):
+def place_vertices(mesh, V, faces, spacing, exact, detected, fit_surface=True, placement=VertexPlacement(),
+                   progress=None):
     """The vertices of polygons on a mesh, placed to follow it.
 
     Output vertices move onto the input's spike tips and knife edges near them, the quads
@@ -110,23 +111,29 @@ def place_vertices(mesh, V, faces, spacing, exact, detected, fit_surface=True, p
         Fit the vertices off the surface (see :func:`_fit_to_surface`); False leaves
         every vertex on it.
     placement : VertexPlacement
+    progress : callable(fraction, text), optional
+        Called before every step; an exception it raises stops the placing.
 
     Returns
     -------
     (n, 3) float64
     """
     p = placement
+    report = progress or (lambda fraction, text: None)
     V = np.array(V, dtype=np.float64)
     if not len(faces):
         return V
+    report(0.0, "placing the vertices")
     creases = (exact & ~mesh.is_boundary_edge) | detected
     edges, outer, on_boundary = _polygon_edges(len(V), faces)
     V = _snap_to_tips(mesh, V, faces, on_boundary, p.snap_reach * spacing, p.snap_defect)
     keen = (exact & ~mesh.is_boundary_edge) | sharp_edges(mesh, p.snap_crease)
     V = _snap_to_creases(mesh, V, faces, edges, ~on_boundary & ~_on_tips(mesh, V, p.snap_defect), keen,
                          p.crease_reach * spacing)
+    report(0.2, "squaring up the quads")
     held = _held_vertices(mesh, V, on_boundary, creases, p.hold_near_sharp * spacing, spacing, p.tip_defect)
     V = square_up(mesh, V, faces, held, project_every=p.project_every)
+    report(0.4, "squaring up the quads")
     # away from creases and curved spots squaring goes on (smooth parts take longer),
     held = _held_vertices(mesh, V, on_boundary, creases, p.smooth_reach * spacing, spacing, p.smooth_defect)
     # and so do the irregular vertices and their neighbours, whose corners are not right
@@ -134,8 +141,10 @@ def place_vertices(mesh, V, faces, spacing, exact, detected, fit_surface=True, p
     held |= irregular
     held[edges[irregular[edges[:, 0]], 1]] = held[edges[irregular[edges[:, 1]], 0]] = True
     V = square_up(mesh, V, faces, held, rounds=p.smooth_rounds, step=1.0, project_every=p.project_every)
+    report(0.6, "straightening bent quads")
     V = _unbend(mesh, V, faces, edges, on_boundary)
     if fit_surface:
+        report(0.7, "fitting the vertices to the surface")
         kept = _on_tips(mesh, V, p.snap_defect)  # and the vertices on keen creases
         if keen.any():
             kept |= np.linalg.norm(closest_on_edges(mesh, keen, V) - V, axis=1) < 1e-12 * mesh.bounding_box_diagonal

@@ -140,8 +140,11 @@ def test_remesh_through_a_proxy_reports_the_simplification_and_stops_on_cancel()
     texts = []
     core.quad_remesh(mesh, 300, tuning=tuning, progress=lambda fraction, text: texts.append((fraction, text)))
     simplifying = [f for f, t in texts if t == "simplifying the mesh"]
-    assert len(simplifying) > 2 and max(simplifying) <= 0.1
-    assert [f for f, _ in texts] == sorted(f for f, _ in texts)
+    assert len(simplifying) > 4 and max(simplifying) <= 0.5
+    assert [f for f, _ in texts] == sorted(f for f, _ in texts) and 0 <= texts[0][0] and texts[-1][0] <= 1
+    stages = [t for _, t in texts]
+    assert stages[0] == "simplifying the mesh"
+    assert stages.index("designing the field") < stages.index("integrating") < stages.index("placing the vertices")
 
     class Cancelled(Exception):
         pass
