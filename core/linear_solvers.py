@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import LinAlgError, cholesky, lu_factor, lu_solve, solve_triangular
 import scipy.sparse.linalg as spla
-from scipy.sparse.csgraph import reverse_cuthill_mckee
+from scipy.sparse.csgraph import depth_first_order, reverse_cuthill_mckee
 
 from .errors import SingularSystemError
 
@@ -126,9 +126,38 @@ class _ForwardColumns:
         self._column_sizes = np.diff(self._L.indptr)
         self._perm = lu.perm_r
         self.inverse_diagonal = 1.0 / lu.U.diagonal()
+        self._tree = self._elimination_tree()
+
+    def _elimination_tree(self):
+        """(pre, size): every column's pre-order number in L's elimination tree (parent: the
+        first row below the diagonal) and the size of its subtree, or None unless every
+        entry of L lies on its column's path to the root. Then the rows reachable from a
+        set of columns are their ancestors (Gilbert's theorem), found without walking L."""
+        L, n = self._L, self._L.shape[0]
+        column = np.repeat(np.arange(n), self._column_sizes)
+        below = L.indices > column
+        parent = np.full(n, n)  # n: a virtual root over the roots
+        np.minimum.at(parent, column[below], L.indices[below])
+        order = depth_first_order(sp.csr_matrix((np.ones(n), (parent, np.arange(n))), shape=(n + 1, n + 1)), n,
+                                  directed=True, return_predecessors=False)[1:]
+        pre = np.empty(n, np.int64)
+        pre[order] = np.arange(n)
+        size = np.ones(n + 1, np.int64)
+        for j in order[::-1]:  # children after their parents in pre-order
+            size[parent[j]] += size[j]
+        size = size[:n]
+        i, j = L.indices[below], column[below]  # the row must be an ancestor of the column
+        if not np.all((pre[i] <= pre[j]) & (pre[j] < pre[i] + size[i])):
+            return None
+        return pre, size
 
     def _reach(self, starts):
         """(r,) int64 sorted rows reachable from ``starts`` through L's structure."""
+        if self._tree is not None:
+            pre, size = self._tree
+            starts = np.sort(pre[starts])
+            at = np.searchsorted(starts, pre)
+            return np.flatnonzero((at < len(starts)) & (starts[np.minimum(at, len(starts) - 1)] < pre + size))
         L = self._L
         reached = np.zeros(L.shape[0], dtype=bool)
         frontier = np.unique(starts)

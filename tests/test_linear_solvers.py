@@ -71,3 +71,27 @@ def test_redundant_fixed_values_fall_back_on_an_lu_of_the_schur_system():
     solver.solve()
     x = solver.solve([5, 9, n], [1.0, -2.0, 1.0])
     np.testing.assert_allclose(x, eliminated(A, b, [5, 9], [1.0, -2.0]), atol=1e-8, rtol=0)
+
+
+def test_forward_columns_reach_the_rows_l_reaches_through_its_elimination_tree():
+    from core.linear_solvers import _ForwardColumns, _splu
+
+    A, _ = graph_laplacian_system("vase.off")
+    n = A.shape[0]
+    lu = _splu(A.tocsc())
+    forward = _ForwardColumns(lu)
+    assert forward._tree is not None  # every entry of L on its column's path to the root
+    tree, rng = forward._tree, np.random.default_rng(2)
+    L = lu.L.tocsc()
+    for count in (1, 5, 60):
+        starts = rng.choice(n, count, replace=False)
+        by_tree = forward._reach(starts)
+        forward._tree = None
+        walked = forward._reach(starts)
+        forward._tree = tree
+        np.testing.assert_array_equal(by_tree, walked)
+        # and the columns solved on them are L^-1 P B, by a dense solve
+        B = sp.csc_matrix((np.ones(count), (starts, np.arange(count))), shape=(n, count))
+        P = sp.csr_matrix((np.ones(n), (lu.perm_r, np.arange(n))), shape=(n, n))  # (P B)[perm_r[i]] = B[i]
+        dense = np.linalg.solve(L.toarray(), (P @ B).toarray())
+        np.testing.assert_allclose(forward.solve(B).toarray(), dense, atol=1e-10)
