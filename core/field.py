@@ -81,12 +81,25 @@ class CartesianField:
 
     @classmethod
     def from_extrinsic(cls, bundle, vectors):
-        """vectors : (n_spaces, N, 3) float, e.g. from :func:`read_raw_field`."""
+        """vectors : (n_spaces, N, 3) float, e.g. from :func:`read_raw_field`.
+
+        The N vectors of a space are counter-clockwise about its normal; a field given
+        clockwise in every space (as some files are) is put in counter-clockwise order.
+
+        Raises
+        ------
+        FieldError
+            For NaN or infinite vectors, or (N >= 3) vectors clockwise in some spaces and
+            counter-clockwise in others.
+        """
         vectors = np.asarray(vectors, dtype=np.float64)
         if vectors.ndim != 3 or vectors.shape[2] != 3:
             raise FieldError(f"Extrinsic vectors need shape (n_spaces, N, 3), got {vectors.shape}.")
         bundle.check_field_shape(vectors)
-        return cls.from_raw(bundle, bundle.to_intrinsic(np.arange(bundle.n_spaces), vectors))
+        bad = np.flatnonzero(~np.isfinite(vectors).all(axis=(1, 2)))
+        if bad.size:
+            raise FieldError(f"{bad.size} tangent spaces have NaN or infinite vectors, e.g. {bad[:5].tolist()}.")
+        return cls.from_raw(bundle, _counter_clockwise(bundle.to_intrinsic(np.arange(bundle.n_spaces), vectors)))
 
     @property
     def raw(self):
@@ -118,6 +131,24 @@ class CartesianField:
     def _require_matching(self):
         if self.cycle_indices is None:
             raise FieldError("The field has no matching yet; call principal_matching first.")
+
+
+def _counter_clockwise(raw):
+    """(n, N) complex128 raw vectors in counter-clockwise order: as given, or reversed
+    (after the first) where every space with N >= 3 nonzero vectors has them clockwise."""
+    N = raw.shape[1]
+    if N < 3:
+        return raw
+    nonzero = np.all(raw != 0, axis=1)
+    turn = np.angle(raw[nonzero][:, np.r_[1:N, 0]] / raw[nonzero])
+    clockwise = np.all(turn < 0, axis=1)
+    if not clockwise.any():
+        return raw
+    if clockwise.all():
+        return raw[:, np.r_[0, N - 1:0:-1]]
+    spaces = np.flatnonzero(nonzero)[clockwise]
+    raise FieldError(f"The vectors run clockwise in {spaces.size} tangent spaces (e.g. {spaces[:5].tolist()}) and "
+                     "counter-clockwise in the others: every space must list them counter-clockwise.")
 
 
 def constraint_vectors(bundle, spaces, vectors, what="Constraint", distinct=False):

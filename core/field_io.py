@@ -55,10 +55,18 @@ def _header(path, lines, names):
     if not lines:
         _fail(path, 1, f"the file is empty; expected a header '{' '.join(names)}'.")
     line_no, text = lines[0]
-    values = _INT.findall(text)
-    if len(values) < len(names) or any(int(v) < 0 for v in values[: len(names)]):
-        _fail(path, line_no, f"expected a header '{' '.join(names)}', got '{text.strip()}'.")
+    values = _numbers(text, _INT)
+    if values is None or len(values) < len(names) or any(int(v) < 0 for v in values[: len(names)]):
+        _fail(path, line_no, f"expected a header '{' '.join(names)}' of whole numbers, got '{text.strip()}'.")
     return [int(v) for v in values[: len(names)]]
+
+
+def _numbers(text, pattern):
+    """The numbers of a line (they may touch: '10-1' is 10 and -1), or None if anything
+    else is on it."""
+    if pattern.sub(" ", text).strip():
+        return None
+    return pattern.findall(text)
 
 
 def _rows(path, lines, count, width, pattern, dtype, what):
@@ -68,11 +76,17 @@ def _rows(path, lines, count, width, pattern, dtype, what):
     out = np.empty((count, width), dtype=dtype)
     for k in range(count):
         line_no, text = lines[k]
-        values = pattern.findall(text)
-        if len(values) != width:
-            _fail(path, line_no, f"expected {width} numbers in {what} line {k}, found {len(values)}.")
+        values = _numbers(text, pattern)
+        if values is None or len(values) != width:
+            _fail(path, line_no, f"expected {width} numbers in {what} line {k}, got '{text.strip()}'.")
         out[k] = [dtype(v) for v in values]
     return out
+
+
+def _nothing_after(path, lines, used, header):
+    """Fail on data lines beyond those the header announces."""
+    if len(lines) > used:
+        _fail(path, lines[used][0], f"more lines than the header '{header}' announces.")
 
 
 def _format_float(precision):
@@ -99,6 +113,11 @@ def read_raw_field(path):
     if N < 1:
         _fail(path, lines[0][0], "N must be at least 1.")
     data = _rows(path, lines[1:], n, 3 * N, _FLOAT, float, "vector")
+    _nothing_after(path, lines, 1 + n, "N nSpaces")
+    bad = np.flatnonzero(~np.isfinite(data).all(axis=1))
+    if bad.size:
+        _fail(path, lines[1 + bad[0]][0], f"vector line {bad[0]} is not finite (NaN or infinite)"
+              + (f"; so are {bad.size - 1} more." if bad.size > 1 else "."))
     return N, data.reshape(n, N, 3)
 
 
@@ -147,6 +166,7 @@ def read_singularities(path):
     lines = _lines(path)
     N, k = _header(path, lines, ["N", "nSingularities"])
     rows = _rows(path, lines[1:], k, 2, _INT, int, "singularity")
+    _nothing_after(path, lines, 1 + k, "N nSingularities")
     return N, rows[:, 0].astype(np.int64), rows[:, 1].astype(np.int64)
 
 
@@ -192,6 +212,7 @@ def read_matching(path):
     N, n_e, n_f = _header(path, lines, ["N", "nEdges", "nFaces"])
     edges = _rows(path, lines[1:], n_e, 5, _INT, int, "edge").astype(np.int64)
     faces = _rows(path, lines[1 + n_e:], n_f, 3, _INT, int, "face").astype(np.int64)
+    _nothing_after(path, lines, 1 + n_e + n_f, "N nEdges nFaces")
     return N, edges[:, 0:2], edges[:, 2:4], edges[:, 4], faces
 
 

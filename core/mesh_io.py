@@ -88,9 +88,12 @@ def read_mesh(path):
 def _read_lines(path):
     try:
         with open(path, "r", encoding="utf-8", errors="replace") as f:
-            return f.read().splitlines()
+            text = f.read()
     except OSError as e:
         raise FileFormatError(f"{path}: cannot be read ({e.strerror}).") from None
+    if "\0" in text:
+        raise FileFormatError(f"{path}: not a text file (it holds binary data).")
+    return text.splitlines()
 
 
 def _read_off(path):
@@ -169,6 +172,9 @@ def _read_obj(path):
             if min(idx) < 0 or max(idx) >= n:
                 _fail(path, i, f"vertex index out of range (only {n} vertices so far).")
             faces.append(idx)
+    if not faces:
+        raise FileFormatError(f"{path}: no faces ('f' lines); found {len(verts)} vertices ('v' lines)."
+                              if verts else f"{path}: no vertices or faces ('v' and 'f' lines).")
     return PolygonMesh(np.array(verts, dtype=np.float64).reshape(-1, 3), faces)
 
 

@@ -39,3 +39,59 @@ def test_bad_input_gets_a_clear_error_of_the_core(case):
     make, error, words = CASES[case]
     with pytest.raises(error, match=words):
         make()
+
+
+def _written(tmp_path, name, content):
+    path = tmp_path / name
+    (path.write_bytes if isinstance(content, bytes) else path.write_text)(content)
+    return path
+
+
+FILE_CASES = {
+    "an empty OBJ": ("e.obj", "", core.read_mesh, "no vertices or faces"),
+    "an OBJ of comments only": ("c.obj", "# nothing\n# here\n", core.read_mesh, "no vertices or faces"),
+    "an OBJ of vertices only": ("v.obj", "v 0 0 0\nv 1 0 0\n", core.read_mesh, r"no faces .* 2 vertices"),
+    "a binary file named OBJ": ("b.obj", bytes(range(256)) * 4, core.read_mesh, "not a text file"),
+    "a rawfield header with a decimal count": ("d.rawfield", "4.0 2\n" + "1 0 0 " * 4 + "\n", core.read_raw_field,
+                                               "line 1: expected a header 'N nSpaces' of whole numbers"),
+    "a rawfield header glued to text": ("t.rawfield", "abc0 0\n", core.read_raw_field, "of whole numbers"),
+    "a rawfield with more rows than announced": ("m.rawfield", "1 1\n1 0 0\n0 1 0\n", core.read_raw_field,
+                                                 "line 3: more lines than the header"),
+    "a rawfield with NaN": ("n.rawfield", "1 2\n1 0 0\nnan 0 0\n", core.read_raw_field,
+                            "line 3: vector line 1 is not finite"),
+    "a rawfield row with text in it": ("x.rawfield", "1 1\n1 0 0abc\n", core.read_raw_field,
+                                       "line 2: expected 3 numbers in vector line 0"),
+    "a sings file with more rows than announced": ("s.sings", "4 1\n3 1\n5 -1\n", core.read_singularities,
+                                                   "line 3: more lines than the header"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(FILE_CASES))
+def test_bad_files_get_a_clear_error_naming_the_file(case, tmp_path):
+    name, content, reader, words = FILE_CASES[case]
+    path = _written(tmp_path, name, content)
+    with pytest.raises(core.FileFormatError, match=words) as error:
+        reader(path)
+    assert str(path) in str(error.value)
+
+
+def test_a_field_given_clockwise_is_read_counter_clockwise_and_a_mixed_one_refused():
+    from conftest import data, load_mesh
+
+    bundle = core.FaceTangentBundle(load_mesh("bumpy.off"))
+    N, vectors = core.read_raw_field(data("bumpy.rawfield"))
+    counter = core.CartesianField.from_extrinsic(bundle, vectors)
+    clockwise = vectors[:, [0, 3, 2, 1]]
+    again = core.CartesianField.from_extrinsic(bundle, clockwise)
+    np.testing.assert_allclose(again.raw, counter.raw, atol=1e-12)
+    # the same singularities as the file as given
+    assert np.array_equal(core.principal_matching(again).sing_local_cycles,
+                          core.principal_matching(counter).sing_local_cycles)
+    mixed = vectors.copy()
+    mixed[:10] = clockwise[:10]
+    with pytest.raises(core.FieldError, match="clockwise in 10 tangent spaces"):
+        core.CartesianField.from_extrinsic(bundle, mixed)
+    broken = vectors.copy()
+    broken[7, 2, 1] = np.nan
+    with pytest.raises(core.FieldError, match=r"NaN or infinite vectors, e.g. \[7\]"):
+        core.CartesianField.from_extrinsic(bundle, broken)
