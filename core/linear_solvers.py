@@ -186,6 +186,9 @@ class _ForwardColumns:
         return sp.csc_matrix((Y.data, (reach[Y.row], Y.col)), shape=(n, k))
 
 
+_SCHUR_BLOCK = 32  # rows of the Schur system's Cholesky factor computed together
+
+
 class ConstrainedSolver:
     """min x^T A x / 2 - b^T x subject to C x = d and to fixed values of chosen variables.
 
@@ -275,31 +278,38 @@ class ConstrainedSolver:
     def _schur_factor(self, cols):
         """A solver of the (regularised) Schur system over the pending variables ``cols``.
 
-        S is positive semi-definite; its Cholesky factor is kept and, when the next
-        pending variables begin with the same ones (the rounding fixes more and more),
-        extended by their rows alone: the cost of a solve grows with the variables it adds,
-        not with all the pending ones. Where Cholesky fails (S singular to working
-        precision: redundant constraints) S is factorized by LU, regularised as a whole.
+        S is positive semi-definite. Its Cholesky factor is computed in blocks of
+        ``_SCHUR_BLOCK`` rows at fixed positions, each block from S alone (and regularised
+        by its own diagonal), and the complete blocks are kept: when the next pending
+        variables begin with the same ones (the rounding fixes more and more) only the
+        rows after them are factorized, and the factor is the same, to the bit, whatever
+        sequence of solves led to these pending variables. Where Cholesky fails (S
+        singular to working precision: redundant constraints) S is factorized by LU,
+        regularised as a whole.
         """
         slots = self._schur_slots(cols)
         S = self._schur[np.ix_(slots, slots)]
-        known, L = self._cholesky if self._cholesky is not None else ([], np.zeros((0, 0)))
-        p = len(known)
-        if p > len(cols) or cols[:p] != known:
-            p, L = 0, np.zeros((0, 0))
+        k, size = len(cols), _SCHUR_BLOCK
+        known, kept = self._cholesky if self._cholesky is not None else ([], np.zeros((0, 0)))
+        p = len(known) if known == cols[:len(known)] else 0
+        L = np.zeros((k, k))
+        L[:p, :p] = kept[:p, :p]
         try:
-            lower = solve_triangular(L, S[:p, p:], lower=True) if p else np.zeros((0, len(cols)))
-            rest = S[p:, p:] - lower.T @ lower
-            corner = cholesky(rest + 1e-13 * max(np.abs(np.diag(S)).max(), 1e-300) * np.eye(len(cols) - p),
-                              lower=True)
+            for start in range(p, k, size):
+                rows = slice(start, min(start + size, k))
+                lower = solve_triangular(L[:start, :start], S[:start, rows], lower=True) if start else None
+                block = S[rows, rows] - (lower.T @ lower if start else 0.0)
+                shift = 1e-13 * max(np.abs(np.diag(S[rows, rows])).max(), 1e-300)
+                L[rows, rows] = cholesky(block + shift * np.eye(block.shape[0]), lower=True)
+                if start:
+                    L[rows, :start] = lower.T
         except LinAlgError:
             self._cholesky = None
-            factor = lu_factor(S + 1e-13 * np.abs(S).max() * np.eye(len(cols)))
+            factor = lu_factor(S + 1e-13 * np.abs(S).max() * np.eye(k))
             return lambda r: lu_solve(factor, r)
-        full = np.zeros((len(cols), len(cols)))
-        full[:p, :p], full[p:, :p], full[p:, p:] = L, lower.T, corner
-        self._cholesky = (list(cols), full)
-        return lambda r: solve_triangular(full, solve_triangular(full, r, lower=True), lower=True, trans="T")
+        whole = k - k % size
+        self._cholesky = (list(cols[:whole]), L[:whole, :whole])
+        return lambda r: solve_triangular(L, solve_triangular(L, r, lower=True), lower=True, trans="T")
 
     def solve(self, fixed_cols=(), fixed_vals=()):
         fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)

@@ -33,11 +33,11 @@ def eliminated(A, b, cols, vals):
 def test_growing_and_shrinking_fixed_sets_match_a_direct_solve_and_extend_the_schur_factor(monkeypatch):
     A, b = graph_laplacian_system("bumpy.off")
     n = A.shape[0]
-    sizes = []
+    factorized = []  # rows of the Schur system's Cholesky factor computed, per call
     original = linear_solvers.cholesky
 
     def counted(S, **kwargs):
-        sizes.append(S.shape[0])
+        factorized.append(S.shape[0])
         return original(S, **kwargs)
 
     monkeypatch.setattr(linear_solvers, "cholesky", counted)
@@ -48,18 +48,25 @@ def test_growing_and_shrinking_fixed_sets_match_a_direct_solve_and_extend_the_sc
     np.testing.assert_allclose(solver.solve(), spla.spsolve(A.tocsc(), b), atol=1e-9, rtol=0)
     order = np.random.default_rng(5).permutation(n)
     values = np.random.default_rng(6).integers(-3, 4, n).astype(float)
-    cols, batches = [], [7, 13, 40, 2, 90]
-    for batch in batches:  # the rounding fixes more and more
+    cols, block = [], linear_solvers._SCHUR_BLOCK
+    for batch in [7, 13, 40, 2, 90]:  # the rounding fixes more and more
+        kept = len(cols) - len(cols) % block  # the complete blocks of the factor so far
         cols += order[len(cols):len(cols) + batch].tolist()
+        factorized.clear()
         x = solver.solve(cols, values[cols])
         np.testing.assert_allclose(x, eliminated(A, b, cols, values[cols]), atol=1e-9, rtol=0)
+        assert sum(factorized) == len(cols) - kept  # only the rows after the kept blocks
     assert len(factorizations) == 1  # the first solve's, without fixed values
-    assert sizes == batches  # each solve factorized only the Schur rows it added
+    # the same pending values give the same solution however they were reached
+    fresh = ConstrainedSolver(A, sp.csr_matrix((0, n)), b, np.zeros(0), 1e-12)
+    fresh.solve()
+    np.testing.assert_allclose(fresh.solve(cols, values[cols]), x, atol=1e-12, rtol=0)
     # a release (some fixed values dropped from the middle) refactors the small Schur system only
     cols = cols[:20] + cols[60:]
+    factorized.clear()
     x = solver.solve(cols, values[cols])
     np.testing.assert_allclose(x, eliminated(A, b, cols, values[cols]), atol=1e-9, rtol=0)
-    assert len(factorizations) == 1 and sizes[-1] == len(cols)
+    assert len(factorizations) == 1 and sum(factorized) == len(cols)
 
 
 def test_redundant_fixed_values_fall_back_on_an_lu_of_the_schur_system():
