@@ -26,10 +26,12 @@ from .field_design import MAX_TURN, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
+from .mesh_io import PolygonMesh
 from .quad_density import quad_density
 from .robust_integration import robust_seamless_integration
 from .surface_search import closest_faces_and_points, closest_on_edges, closest_points
 from .tangent_bundle import FaceTangentBundle
+from .trimesh import TriMesh
 from .vertex_placement import VertexPlacement, place_vertices
 
 
@@ -72,7 +74,12 @@ class QuadRemesh:
     faces : list of (k,) int64
         Polygons, oriented as the input (all quads when ``pure_quad``).
     pure_quad : bool
-        Whether every singularity landed on a grid point and every face is a quad.
+        Whether every singularity landed on a grid point, every face is a quad and the
+        result is ``valid``.
+    valid : bool
+        Whether the polygons make a manifold surface of the input's topology: as many
+        connected parts, the same Euler characteristic and as many boundary loops
+        (``message`` says how they differ otherwise).
     message : str
         What happened, for the user.
     singularities : int
@@ -85,6 +92,7 @@ class QuadRemesh:
     V: np.ndarray
     faces: list
     pure_quad: bool
+    valid: bool
     message: str
     singularities: int
     times: dict
@@ -334,4 +342,29 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
                    + ".")
     if integration.flipped:
         message += f" The parameterization folds over {integration.flipped} triangles."
-    return QuadRemesh(V, polygons.faces, pure_quad, message, int(len(field.sing_indices)), times)
+    problems = _topology_problems(mesh, V, polygons.faces)
+    if problems:
+        message += " The result is not a valid surface of the input's shape: " + "; ".join(problems) + "."
+    return QuadRemesh(V, polygons.faces, pure_quad and not problems, not problems, message,
+                      int(len(field.sing_indices)), times)
+
+
+def _topology_problems(mesh, V, faces):
+    """How the polygons (V (n, 3), faces) differ from the input's topology, in words for
+    the user: [] when they make a manifold surface of as many parts, the same Euler
+    characteristic and as many boundary loops."""
+    if not len(faces):
+        return ["it has no faces"]
+    try:
+        result = TriMesh(V, PolygonMesh(V, faces).F)
+    except DirectionalError as error:
+        return [f"it is not a manifold surface ({str(error).split('. ')[0].rstrip('.')})"]
+    problems = []
+    if result.n_components != mesh.n_components:
+        problems.append(f"{result.n_components} connected parts where the input has {mesh.n_components}")
+    if result.euler_characteristic != mesh.euler_characteristic:
+        problems.append(f"Euler characteristic {result.euler_characteristic} where the input's is "
+                        f"{mesh.euler_characteristic}")
+    if len(result.boundary_loops) != len(mesh.boundary_loops):
+        problems.append(f"{len(result.boundary_loops)} boundary loops where the input has {len(mesh.boundary_loops)}")
+    return problems

@@ -3,6 +3,8 @@ that names the problem, never a numpy or scipy exception."""
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 import core
 from conftest import tetrahedron
@@ -95,3 +97,23 @@ def test_a_field_given_clockwise_is_read_counter_clockwise_and_a_mixed_one_refus
     broken[7, 2, 1] = np.nan
     with pytest.raises(core.FieldError, match=r"NaN or infinite vectors, e.g. \[7\]"):
         core.CartesianField.from_extrinsic(bundle, broken)
+
+
+def test_a_remesh_that_loses_a_part_says_it_is_not_valid():
+    # a torus beside one 100 times smaller: at 300 quads the small one is far below a
+    # quad and disappears (or folds); the result must say so rather than pass as valid
+    from conftest import load_mesh
+
+    torus = load_mesh("torus.obj")
+    V = np.r_[torus.V, 0.01 * torus.V + 3 * torus.bounding_box_diagonal]
+    mesh = core.TriMesh(V, np.r_[torus.F, torus.F + torus.n_vertices])
+    result = core.quad_remesh(mesh, 300)
+    quality = core.mesh_quality(result.V, result.faces, mesh, samples=10_000)
+    corners = np.concatenate(result.faces)
+    owner = np.repeat(np.arange(len(result.faces)), [len(f) for f in result.faces])
+    incidence = sp.coo_matrix((np.ones(len(corners)), (owner, corners)), shape=(len(result.faces), len(result.V)))
+    parts = connected_components(incidence @ incidence.T, directed=False)[0]
+    truly_valid = quality.manifold and quality.euler_characteristic == mesh.euler_characteristic and parts == 2
+    assert result.valid == truly_valid
+    if not result.valid:
+        assert "not a valid surface" in result.message and not result.pure_quad
