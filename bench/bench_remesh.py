@@ -150,13 +150,13 @@ def main(target, meshes=MESHES):
         tri = next((r["triangles"] for r in rows if "triangles" in r), "?")
         chi = next((r["reference_chi"] for r in rows if "reference_chi" in r), "?")
         print(f"\n{mesh_name} ({tri} triangles, chi {chi})")
-        print(f"{'method':<16}{'wall s':>8}{'CPU s':>8}{'peak MB':>9}{'faces':>7}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
+        print(f"{'method':<16}{'wall s':>8}{'CPU s':>8}{'peak MB':>9}{'faces':>9}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
               f"{'minJ':>7}{'meanJ':>7}{'H1%':>7}{'H2%':>7}{'flip':>6}{'manif':>6}{'chi':>5}{'genus':>6}")
         for r in rows:
             if "error" in r:
                 print(f"{r['method']:<16}failed: {r['error'].strip().splitlines()[-1] if r['error'].strip() else '?'}")
                 continue
-            print(f"{r['method']:<16}{r['seconds']:>8.2f}{r['cpu']:>8.2f}{r['peak_mb']:>9.0f}{r['n_faces']:>7}"
+            print(f"{r['method']:<16}{r['seconds']:>8.2f}{r['cpu']:>8.2f}{r['peak_mb']:>9.0f}{r['n_faces']:>9}"
                   f"{100 * r['quad_fraction']:>8.1f}{r['irregular_vertices']:>7}{r['mean_angle_deviation']:>8.2f}"
                   f"{r['min_scaled_jacobian']:>7.2f}{r['mean_scaled_jacobian']:>7.3f}"
                   f"{100 * r['hausdorff_to_reference']:>7.2f}{100 * r['hausdorff_symmetric']:>7.2f}"
