@@ -101,8 +101,21 @@ def mesh_isolines(integration, mesh):
     Returns
     -------
     IsolineMesh
+
+    Raises
+    ------
+    FieldError
+        For an integration not rounded to integers, or with fewer than two families of
+        isolines (an N = 1 field): their isolines bound no polygons.
     """
+    if not integration.integral:
+        raise FieldError("Meshing needs an integration rounded to integers (integral=True): the isolines of "
+                         "fractional translations do not meet across the seams.")
     families = line_families(integration.reduction)
+    if len(families) < 2:
+        raise FieldError(f"Meshing needs at least two families of isolines; this integration has {len(families)} "
+                         f"(an N = {integration.reduction.shape[0]} field): design a field with N = 4 (quads), "
+                         "3 or 6 (triangles and hexagons).")
     numerators, D = exact_values(integration, mesh, resolution=24)
     F = integration.cut.F
     points = _Points(mesh)

@@ -117,3 +117,18 @@ def test_a_remesh_that_loses_a_part_says_it_is_not_valid():
     assert result.valid == truly_valid
     if not result.valid:
         assert "not a valid surface" in result.message and not result.pure_quad
+
+
+def test_meshing_refuses_what_bounds_no_polygons():
+    from conftest import load_mesh
+
+    mesh = load_mesh("torus.obj")
+    bundle = core.FaceTangentBundle(mesh)
+    scale = 1 / np.sqrt(mesh.face_areas.sum() / 300)
+    single = core.seamless_integration(core.principal_matching(core.power_field(bundle, 1).to_raw()), scale=scale)
+    with pytest.raises(core.FieldError, match=r"at least two families of isolines; this integration has 1 \(an N = 1"):
+        core.mesh_isolines(single, mesh)
+    fractional = core.seamless_integration(core.principal_matching(core.power_field(bundle, 4).to_raw()), scale=scale,
+                                           integral=False)
+    with pytest.raises(core.FieldError, match="rounded to integers"):
+        core.mesh_isolines(fractional, mesh)
