@@ -21,7 +21,7 @@ import numpy as np
 from .alignment import sharp_edges
 from .cone_splitting import split_cones
 from .decimation import decimate
-from .errors import DirectionalError, FieldError, SettingsError
+from .errors import DirectionalError, FieldError, MeshError, SettingsError
 from .field_design import MAX_TURN, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
@@ -275,11 +275,15 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     detected = sharp_edges(mesh, sharp_angle) if sharp_angle is not None else np.zeros(mesh.n_edges, dtype=bool)
     # where the field is designed, integrated and meshed, and the edges it follows there
     surface, surface_exact, surface_detected, surface_guides = mesh, exact, detected, guide_faces
+    unsimplified = ""  # why a dense input was meshed at full resolution
     if simplify:
         t = time.perf_counter()
-        surface, surface_exact, surface_detected, surface_guides = _proxy(
-            mesh, proxy_faces, exact, detected, align_boundary, guide_faces,
-            lambda fraction, text: whole(0.5 * fraction, text))
+        try:
+            surface, surface_exact, surface_detected, surface_guides = _proxy(
+                mesh, proxy_faces, exact, detected, align_boundary, guide_faces,
+                lambda fraction, text: whole(0.5 * fraction, text))
+        except MeshError as error:  # a proxy that is not a valid surface: the input itself, slower
+            unsimplified = f" Simplifying the input failed ({error}); it was remeshed at full resolution."
         times["simplification"] = time.perf_counter() - t
     t = time.perf_counter()
     report(0.0, "designing the field")
@@ -342,6 +346,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
                    + ".")
     if integration.flipped:
         message += f" The parameterization folds over {integration.flipped} triangles."
+    message += unsimplified
     problems = _topology_problems(mesh, V, polygons.faces)
     if problems:
         message += " The result is not a valid surface of the input's shape: " + "; ".join(problems) + "."

@@ -155,3 +155,17 @@ def test_remesh_through_a_proxy_reports_the_simplification_and_stops_on_cancel()
 
     with pytest.raises(Cancelled):
         core.quad_remesh(mesh, 300, tuning=tuning, progress=cancel)
+
+
+def test_a_proxy_that_fails_leaves_the_input_meshed_at_full_resolution_and_says_so(monkeypatch):
+    import core.remesh
+
+    def broken(*args, **kwargs):
+        raise core.NonManifoldError("2 edge(s) are shared by more than two faces")
+
+    monkeypatch.setattr(core.remesh, "decimate", broken)
+    mesh = refined(load_mesh("torus.obj"))
+    result = core.quad_remesh(mesh, 300, tuning=core.RemeshTuning(proxy_faces_per_quad=6, proxy_min_faces=0))
+    assert result.pure_quad and result.valid
+    assert "Simplifying the input failed (2 edge(s) are shared" in result.message
+    assert "full resolution" in result.message
