@@ -26,6 +26,7 @@ DATA = os.path.join(os.path.dirname(ROOT), "shared", "data")
 sys.path.insert(0, ROOT)
 
 CASES = ["1:800", "2:3000"]  # 9,984 faces and 212 cones; 39,936 faces and 780 cones
+LIMIT = 900  # seconds of wall time a case may take
 
 
 def run_one(case):
@@ -61,7 +62,12 @@ def main(cases):
     print(f"{'levels:constraints':<20}{'faces':>8}{'cones':>7}{'wall s':>9}{'CPU s':>9}{'solves':>8}{'factor.':>8}"
           f"{'folded':>8}{'unrounded':>10}{'peak MB':>9}")
     for case in cases:
-        proc = subprocess.run([sys.executable, __file__, "--one", case], capture_output=True, text=True)
+        try:
+            proc = subprocess.run([sys.executable, __file__, "--one", case], capture_output=True, text=True,
+                                  timeout=LIMIT)
+        except subprocess.TimeoutExpired:
+            print(f"{case:<20}did not finish in {LIMIT} s (wall)", flush=True)
+            continue
         line = [l for l in proc.stdout.splitlines() if l.startswith("{")]
         if not line:
             print(f"{case:<20}failed: {proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else '?'}")
