@@ -88,8 +88,9 @@ def test_pipeline_on_real_meshes(mesh_name, core):
     assert run(bpy.ops.directional.show_singularities, ob) == {'FINISHED'}
     per_vertex = np.empty(len(me.vertices), np.int32)
     me.attributes["directional_singularity"].data.foreach_get("value", per_vertex)
-    (markers,) = _results(ob, "singularities")
-    assert len(markers.data.attributes["index"].data) == np.count_nonzero(per_vertex)
+    markers = _results(ob, "singularities")  # none for a field without singularities (the open cylinder's)
+    assert [len(m.data.attributes["index"].data) for m in markers] == (
+        [np.count_nonzero(per_vertex)] if per_vertex.any() else [])
     V, T, P = arrays(ob)
     mesh = core.TriMesh(V, T)
     bundle = core.FaceTangentBundle(mesh)
@@ -694,3 +695,19 @@ def test_singularities_that_cannot_all_be_on_grid_points_still_give_a_layout(cor
     uv = np.empty(2 * len(ob.data.loops), np.float32)
     ob.data.uv_layers["Directional Seamless"].uv.foreach_get("vector", uv)
     assert np.all(np.isfinite(uv)) and np.ptp(uv) > 1.0
+
+
+def test_show_singularities_of_a_field_without_any_makes_no_empty_object(core):
+    # a flat grid: the smoothest field is constant, its indices all on the boundary
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=8, y_subdivisions=8)
+    ob = bpy.context.active_object
+    assert run(bpy.ops.directional.design_field, ob, N=4) == {'FINISHED'}
+    V, T, P = arrays(ob)
+    bundle = core.FaceTangentBundle(core.TriMesh(V, T))
+    assert not len(core.principal_matching(core.power_field(bundle, 4, groups=core.polygon_groups(bundle, P)))
+                   .sing_indices)
+    assert run(bpy.ops.directional.show_singularities, ob) == {'FINISHED'}
+    assert _results(ob, "singularities") == []
+    per_vertex = np.empty(len(ob.data.vertices), np.int32)
+    ob.data.attributes["directional_singularity"].data.foreach_get("value", per_vertex)
+    assert not per_vertex.any()

@@ -357,9 +357,13 @@ class DIRECTIONAL_OT_show_singularities(_MeshOperator, bpy.types.Operator):
         per_vertex = np.zeros(len(mesh.V), dtype=np.int32)
         per_vertex[matched.sing_local_cycles] = matched.sing_indices
         results.set_point_attribute(ob.data, "directional_singularity", 'INT', per_vertex)
+        total = int(matched.sing_indices.sum() + matched.boundary_indices.sum())
+        if not len(matched.sing_indices):  # no markers to show: no empty object either
+            results.remove_previous(ob, "singularities")
+            self.report({'INFO'}, "The field has no singularities: no markers made.")
+            return {'FINISHED'}
         _, note = write_singularities(context, ob, field.N, matched.sing_local_cycles, matched.sing_indices,
                                       self.radius * _mean_edge_length(mesh), self.as_point_cloud)
-        total = int(matched.sing_indices.sum() + matched.boundary_indices.sum())
         self.report({'INFO'}, f"{len(matched.sing_indices)} singularities; indices sum to {total}/{field.N}{note}.")
         return {'FINISHED'}
 
