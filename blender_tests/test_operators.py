@@ -711,3 +711,11 @@ def test_show_singularities_of_a_field_without_any_makes_no_empty_object(core):
     per_vertex = np.empty(len(ob.data.vertices), np.int32)
     ob.data.attributes["directional_singularity"].data.foreach_get("value", per_vertex)
     assert not per_vertex.any()
+
+
+def test_an_error_about_faces_names_blenders_polygons_not_triangles():
+    # three quads; the third has its four corners on one line (its triangles 4 and 5 are flat)
+    V = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0], [2, 1, 0], [2, 2, 0], [2, 3, 0]]
+    ob = mesh_object("strip", V, [[0, 1, 2, 3], [1, 4, 5, 2], [4, 6, 7, 5]])
+    with pytest.raises(RuntimeError, match=r"Faces 2 have zero area"):
+        run(bpy.ops.directional.design_field, ob)

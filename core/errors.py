@@ -21,7 +21,29 @@ class DirectionalError(Exception):
 
 
 class MeshError(DirectionalError):
-    """The mesh cannot be used (empty, out-of-range indices, NaN coordinates...)."""
+    """The mesh cannot be used (empty, out-of-range indices, NaN coordinates...).
+
+    Parameters
+    ----------
+    message : str
+        With ``{faces}`` where the faces at fault are named, when ``faces`` is given.
+    faces : (k,) int, optional
+        The faces at fault: :meth:`with_faces` names others in their place (a caller's
+        own numbering, e.g. Blender's polygons for the triangles of the mesh).
+    """
+
+    def __init__(self, message, faces=None):
+        self.template, self.faces = message, None if faces is None else [int(f) for f in faces]
+        super().__init__(message if faces is None else message.format(faces=_examples(self.faces)))
+
+    def with_faces(self, faces):
+        """The same error naming ``faces`` instead."""
+        return type(self)(self.template, faces)
+
+
+def _examples(ids, limit=5):
+    shown = ", ".join(str(i) for i in ids[:limit])
+    return shown + (f" and {len(ids) - limit} more" if len(ids) > limit else "")
 
 
 class NonManifoldError(MeshError):

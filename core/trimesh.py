@@ -134,7 +134,7 @@ class TriMesh(TriangleSearch):
         bad = np.flatnonzero(np.any((F < 0) | (F >= len(V)), axis=1))
         if bad.size:
             raise MeshError(
-                f"Faces {_examples(bad)} use vertex indices outside 0..{len(V) - 1}."
+                f"Faces {{faces}} use vertex indices outside 0..{len(V) - 1}.", faces=bad
             )
         self.V = _readonly(np.ascontiguousarray(V))
         self.F = _readonly(np.ascontiguousarray(F))
@@ -161,8 +161,8 @@ class TriMesh(TriangleSearch):
         )
         if repeated.size:
             raise DegenerateFaceError(
-                f"Faces {_examples(repeated)} use the same vertex twice; remove them "
-                "(in Blender: Mesh > Clean Up > Degenerate Dissolve)."
+                "Faces {faces} use the same vertex twice; remove them "
+                "(in Blender: Mesh > Clean Up > Degenerate Dissolve).", faces=repeated
             )
         e0 = V[F[:, 1]] - V[F[:, 0]]
         e1 = V[F[:, 2]] - V[F[:, 0]]
@@ -174,8 +174,8 @@ class TriMesh(TriangleSearch):
         flat = np.flatnonzero(~(double_area > _DEGENERATE_RATIO * longest))
         if flat.size:
             raise DegenerateFaceError(
-                f"Faces {_examples(flat)} have zero area (collinear or coincident "
-                "vertices); remove them (in Blender: Mesh > Clean Up > Degenerate Dissolve)."
+                "Faces {faces} have zero area (collinear or coincident "
+                "vertices); remove them (in Blender: Mesh > Clean Up > Degenerate Dissolve).", faces=flat
             )
 
     def _build_edges(self):

@@ -64,6 +64,17 @@ def read_mesh(obj, depsgraph=None, evaluated=False):
             poly.astype(np.int64))
 
 
+def core_mesh(core, V, F, triangle_polygon):
+    """core.TriMesh of a mesh's triangles (see :func:`read_mesh`); an error naming faces
+    names Blender's polygons instead of the triangles."""
+    try:
+        return core.TriMesh(V, F)
+    except core.MeshError as error:
+        if error.faces is None:
+            raise
+        raise error.with_faces(np.unique(triangle_polygon[error.faces])) from None
+
+
 @contextmanager
 def object_mode(ob):
     """Leave edit mode while data is written (edit mode would discard it on exit)."""

@@ -59,7 +59,7 @@ class _MeshOperator:
         of the active object."""
         ob = context.active_object
         V, F, poly = mesh_data.read_mesh(ob)
-        mesh = core.TriMesh(V, F)
+        mesh = mesh_data.core_mesh(core, V, F, poly)
         bundle = core.FaceTangentBundle(mesh)
         groups = core.polygon_groups(bundle, poly)
         per_polygon, _ = mesh_data.load_field(ob.data)
@@ -218,7 +218,7 @@ class DIRECTIONAL_OT_design_field(_LongOperator, bpy.types.Operator):
     def prepare(self, context, core):
         ob = context.active_object
         V, F, poly = mesh_data.read_mesh(ob)
-        mesh = core.TriMesh(V, F)
+        mesh = mesh_data.core_mesh(core, V, F, poly)
         settings = SimpleNamespace(**{name: getattr(self, name) for name in DESIGN_PROPERTIES})
         method = {'MIQ': "mixed_integer"}.get(settings.method, settings.method.lower())
         prescribed = mesh_data.prescribed_indices(ob.data) if method == "index_prescription" else None
@@ -302,8 +302,7 @@ class DIRECTIONAL_OT_prescribe_singularity(_MeshOperator, bpy.types.Operator):
         else:
             current[:] = 0
         results.set_point_attribute(me, mesh_data.PRESCRIBED, 'INT', current)
-        V, F, _ = mesh_data.read_mesh(context.active_object)
-        chi = core.TriMesh(V, F).euler_characteristic
+        chi = mesh_data.core_mesh(core, *mesh_data.read_mesh(context.active_object)).euler_characteristic
         total = int(current.sum())
         balance = "balanced" if total == self.N * chi else f"Poincare-Hopf needs {self.N * chi}/{self.N} on a closed mesh"
         self.report({'INFO'}, f"{np.count_nonzero(current)} prescribed singularities, summing to {total}/{self.N} "
@@ -596,8 +595,8 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     def prepare(self, context, core):
         start = time.perf_counter()
         ob = context.active_object
-        V, F, _ = mesh_data.read_mesh(ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers)
-        mesh = core.TriMesh(V, F)
+        V, F, poly = mesh_data.read_mesh(ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers)
+        mesh = mesh_data.core_mesh(core, V, F, poly)
         features = None
         if self.use_sharp and not self.use_modifiers:
             marked = mesh_data.edge_flags(ob.data, "sharp_edge")
@@ -729,7 +728,7 @@ class DIRECTIONAL_OT_import_field(_MeshOperator, ImportHelper, bpy.types.Operato
         path = self.filepath
         ext = os.path.splitext(path)[1].lower()
         V, F, poly = mesh_data.read_mesh(ob)
-        mesh = core.TriMesh(V, F)
+        mesh = mesh_data.core_mesh(core, V, F, poly)
         if ext == ".rawfield":
             N, vectors = core.read_raw_field(path)
             if len(vectors) != mesh.n_faces:

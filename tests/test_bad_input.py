@@ -132,3 +132,12 @@ def test_meshing_refuses_what_bounds_no_polygons():
                                            integral=False)
     with pytest.raises(core.FieldError, match="rounded to integers"):
         core.mesh_isolines(fractional, mesh)
+
+
+def test_mesh_errors_name_their_faces_and_can_name_them_otherwise():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0], [3, 0, 0.0]])
+    with pytest.raises(core.DegenerateFaceError) as error:
+        core.TriMesh(V, [[0, 1, 2], [1, 3, 4], [0, 3, 4]])
+    assert error.value.faces == [1, 2] and str(error.value).startswith("Faces 1, 2 have zero area")
+    renamed = error.value.with_faces([7])
+    assert type(renamed) is core.DegenerateFaceError and str(renamed).startswith("Faces 7 have zero area")
