@@ -138,9 +138,10 @@ class _State:
         vertex_faces = _vertex_faces(self.F, n)
         chosen, taken, targeted = [], np.zeros(n, bool), np.zeros(n, bool)
         for _ in range(4):
-            # of the vertices still free, those whose cheapest candidate is the cheapest
-            # around them (no two neighbours move, no two onto one vertex); those whose
-            # faces would turn or flatten try their next candidate in the next pass
+            # of the vertices still free with a cheap candidate, those first among their
+            # neighbours in a random order (no two neighbours move, no two onto one
+            # vertex); those whose faces would turn or flatten try their next candidate
+            # in the next pass
             live = np.flatnonzero((choice >= 0) & ~taken)
             target = np.full(n, -1, np.int64)
             target[live] = b[choice[live]]
@@ -156,6 +157,8 @@ class _State:
             taken |= neighbours.spread(mark)
             targeted[target[pick[good]]] = True
             choice = neighbours.cheapest(cost)
+        if not chosen:
+            return False
         chosen = np.concatenate(chosen)
         chosen = chosen[np.argsort(cost[chosen[:, 2]], kind="stable")[:wanted]]
         return self._apply(chosen[:, 0], chosen[:, 1], neighbours)

@@ -98,6 +98,15 @@ def test_dense_mesh_to_a_few_hundred_vertices_and_progress_and_cancel():
         decimate(mesh, 2000, progress=stop)
 
 
+def test_a_mesh_with_nothing_to_collapse_comes_back_whole():
+    from conftest import tetrahedron
+
+    V, F = (np.asarray(a) for a in tetrahedron())
+    mesh = core.TriMesh(np.r_[V, V + 5.0], np.r_[F, F + len(V)])  # two parts below the smallest kept size
+    proxy = decimate(mesh, 2)
+    assert proxy.mesh.n_vertices == mesh.n_vertices and np.array_equal(proxy.vertices, np.arange(mesh.n_vertices))
+
+
 def test_small_components_are_left_whole():
     big = load_mesh("bumpy.off")
     small = load_mesh("torus.obj")
