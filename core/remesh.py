@@ -21,7 +21,7 @@ import numpy as np
 from .alignment import sharp_edges
 from .cone_splitting import split_cones
 from .decimation import decimate
-from .errors import DirectionalError, FieldError, MeshError, SettingsError
+from .errors import DegenerateFaceError, DirectionalError, FieldError, MeshError, SettingsError
 from .field_design import MAX_TURN, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
@@ -362,6 +362,8 @@ def _topology_problems(mesh, V, faces):
         return ["it has no faces"]
     try:
         result = TriMesh(V, PolygonMesh(V, faces).F)
+    except DegenerateFaceError:  # its advice is for an input mesh
+        return ["some of its polygons are degenerate (a corner twice, or all corners on one line)"]
     except DirectionalError as error:
         return [f"it is not a manifold surface ({str(error).split('. ')[0].rstrip('.')})"]
     problems = []
