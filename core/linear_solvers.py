@@ -142,10 +142,12 @@ class _ForwardColumns:
                                   directed=True, return_predecessors=False)[1:]
         pre = np.empty(n, np.int64)
         pre[order] = np.arange(n)
-        size = np.ones(n + 1, np.int64)
-        for j in order[::-1]:  # children after their parents in pre-order
-            size[parent[j]] += size[j]
-        size = size[:n]
+        # subtree sizes: s = 1 + the children's s, a triangular system (a parent's index
+        # is above its children's), exact in floating point for counts below 2^53
+        child = np.flatnonzero(parent < n)
+        children = sp.csr_matrix((np.ones(child.size), (parent[child], child)), shape=(n, n))
+        size = np.rint(spla.spsolve_triangular((sp.identity(n, format="csr") - children).tocsr(), np.ones(n),
+                                               lower=True)).astype(np.int64)
         i, j = L.indices[below], column[below]  # the row must be an ancestor of the column
         if not np.all((pre[i] <= pre[j]) & (pre[j] < pre[i] + size[i])):
             return None
@@ -195,8 +197,8 @@ class ConstrainedSolver:
     The base system K = [[A, C^T, E^T], [C, -reg I, 0], [E, 0, -reg I]] (E: variables fixed
     when it was factorized) is quasi-definite. Variables fixed later enter through a dense
     Schur complement ``S = E_p K^-1 E_p^T`` over them, whose entries are computed once per
-    variable, and whose Cholesky factor grows by the rows of the variables each solve
-    adds; past ``max_pending`` of them the base is factorized again with all of them.
+    variable, and whose Cholesky factor grows, in blocks, by the rows of the variables
+    each solve adds; past ``max_pending`` of them the base is factorized again with all of them.
     Without constraints K = A is factorized with symmetric pivots, and S comes from sparse
     forward solves (:class:`_ForwardColumns`); otherwise from full solves. Iterative
     refinement against the unregularised system makes the result exact for consistent,
@@ -282,8 +284,8 @@ class ConstrainedSolver:
         ``_SCHUR_BLOCK`` rows at fixed positions, each block from S alone (and regularised
         by its own diagonal), and the complete blocks are kept: when the next pending
         variables begin with the same ones (the rounding fixes more and more) only the
-        rows after them are factorized, and the factor is the same, to the bit, whatever
-        sequence of solves led to these pending variables. Where Cholesky fails (S
+        rows after them are factorized, and the factor depends on S alone, not on the
+        sequence of solves that led to these pending variables. Where Cholesky fails (S
         singular to working precision: redundant constraints) S is factorized by LU,
         regularised as a whole.
         """
