@@ -52,7 +52,7 @@ def _make(name, core):
 
 
 def _results(source, kind):
-    return [o for o in bpy.data.objects if o.get("directional_source") == source.name
+    return [o for o in bpy.data.objects if o.get("directional_source") == source
             and o.get("directional_kind") == kind]
 
 
@@ -330,6 +330,86 @@ def test_quad_remesh_makes_a_new_quad_object(core):
     # again: replaces its own result
     assert run(bpy.ops.directional.quad_remesh, ob, target_faces=300) == {'FINISHED'}
     assert len(_results(ob, "quad_remesh")) == 1
+
+
+def _quad_edges(ob):
+    """(e, 2, 3) float64 the end points of a result's polygon edges, in object space."""
+    me = ob.data
+    V = np.empty(3 * len(me.vertices), np.float32)
+    me.attributes["position"].data.foreach_get("vector", V)
+    ev = np.empty(2 * len(me.edges), np.int32)
+    me.edges.foreach_get("vertices", ev)
+    return V.reshape(-1, 3).astype(float)[ev.reshape(-1, 2)]
+
+
+def test_quad_remesh_follows_edges_marked_sharp_through_the_modifiers():
+    """A sphere (with a Subdivision Surface modifier, applied by default) whose equator is
+    marked sharp: the quads run along the equator, as they do with the modifier off,
+    and not without the marks (the equator is smooth)."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    ob = bpy.context.active_object
+    me = ob.data
+    V, _, _ = arrays(ob)
+    ev = np.empty(2 * len(me.edges), np.int32)
+    me.edges.foreach_get("vertices", ev)
+    equator = np.all(np.abs(V[ev.reshape(-1, 2), 2]) < 1e-6, axis=1)
+    marks = me.attributes.new("sharp_edge", 'BOOLEAN', 'EDGE')
+    ob.modifiers.new("sub", 'SUBSURF').levels = 1
+
+    def along_equator(**settings):
+        """Length of the quads' edges on the equator, in turns around it."""
+        assert run(bpy.ops.directional.quad_remesh, ob, target_faces=600, **settings) == {'FINISHED'}
+        (quads,) = _results(ob, "quad_remesh")
+        edges = _quad_edges(quads)
+        on = np.all(np.abs(edges[:, :, 2]) < 1e-4, axis=1)
+        return np.linalg.norm(edges[on, 1] - edges[on, 0], axis=1).sum() / (2 * np.pi)
+
+    unmarked = along_equator()
+    marks.data.foreach_set("value", equator)
+    me.update()
+    with_modifiers, without = along_equator(), along_equator(use_modifiers=False)
+    # measured: 0.85 and 0.89 (chords of the faceted equator), 0.0 unmarked; 3 edges of 16
+    # before the marks were read through the modifiers
+    assert with_modifiers > 0.75 and without > 0.75 and unmarked < 0.25, (with_modifiers, without, unmarked)
+
+
+def test_quad_remesh_makes_square_quads_on_an_object_scaled_unevenly(core):
+    """A cube scaled (1, 1, 3): its quads are square as the object is seen (in the world),
+    not in its local space, and the result keeps the source's transform."""
+    bpy.ops.mesh.primitive_cube_add()
+    ob = bpy.context.active_object
+    ob.scale = (1.0, 1.0, 3.0)
+    bpy.context.view_layer.update()
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=700) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    assert np.allclose(np.array(quads.matrix_world), np.array(ob.matrix_world))
+    world = _quad_edges(quads) * np.array([1.0, 1.0, 3.0])
+    lengths = np.linalg.norm(world[:, 1] - world[:, 0], axis=1)
+    vertical = np.abs(world[:, 1, 2] - world[:, 0, 2]) > 0.9 * lengths
+    # measured before quads were made in the world: vertical edges 2.8 times the others
+    assert 0.8 < np.median(lengths[vertical]) / np.median(lengths[~vertical]) < 1.25
+    V, _, _ = arrays(quads)
+    np.testing.assert_allclose(np.abs(V).max(axis=0), 1.0, atol=1e-3)  # on the cube, in its local space
+
+
+def test_quad_remesh_result_is_selected_and_looks_like_its_source():
+    """The new object is selected and active, the source deselected; it takes the source's
+    materials and smooth or flat shading; renamed, the source's next result replaces it."""
+    ob = _suzanne(levels=1)
+    ob.data.shade_smooth()
+    material = bpy.data.materials.new("Skin")
+    ob.data.materials.append(material)
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=800) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    assert bpy.context.view_layer.objects.active == quads and quads.select_get() and not ob.select_get()
+    assert list(quads.data.materials) == [material]
+    assert all(p.use_smooth for p in quads.data.polygons)
+    ob.name = "Renamed"
+    ob.data.shade_flat()
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=800) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    assert not any(p.use_smooth for p in quads.data.polygons)
+    assert len([o for o in bpy.data.objects if o.get("directional_kind") == "quad_remesh"]) == 1
 
 
 def test_a_quad_dominant_result_is_written_polygon_for_polygon(extension, core):

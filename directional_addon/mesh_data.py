@@ -26,7 +26,7 @@ class BlenderMeshError(Exception):
     """The object cannot be read as a mesh (shown to the user as an error report)."""
 
 
-def read_mesh(obj, depsgraph=None, evaluated=False):
+def read_mesh(obj, depsgraph=None, evaluated=False, marked_sharp=False):
     """Arrays of a mesh object, in object space.
 
     Returns
@@ -34,6 +34,9 @@ def read_mesh(obj, depsgraph=None, evaluated=False):
     V : (nV, 3) float64
     F : (nT, 3) int64, loop triangles.
     triangle_polygon : (nT,) int64, polygon of every triangle.
+    sharp : (s, 2) int64, with ``marked_sharp`` only
+        The end points of the edges marked sharp (of the mesh as evaluated, with
+        ``evaluated``: the modifiers carry the marks onto the edges they make).
     """
     if obj is None or obj.type != 'MESH':
         raise BlenderMeshError("The active object is not a mesh.")
@@ -57,11 +60,21 @@ def read_mesh(obj, depsgraph=None, evaluated=False):
         poly = np.empty(n_t, dtype=np.int32)
         mesh.loop_triangles.foreach_get("vertices", tris)
         mesh.loop_triangles.foreach_get("polygon_index", poly)
+        sharp = edge_vertices(mesh)[edge_flags(mesh, "sharp_edge")] if marked_sharp else None
     finally:
         if owner is not None:
             owner.to_mesh_clear()
-    return (positions.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3).astype(np.int64),
-            poly.astype(np.int64))
+    arrays = (positions.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3).astype(np.int64), poly.astype(np.int64))
+    return arrays + (sharp,) if marked_sharp else arrays
+
+
+def stretch(obj):
+    """(3, 3) float64 the object's stretch: the symmetric factor S of its transform's linear
+    part R S (R a rotation), so that the mesh's shape in the world is that of S @ v.
+    A multiple of the identity when the object is scaled the same along every axis."""
+    linear = np.array(obj.matrix_world.to_3x3(), dtype=np.float64)
+    u, sigma, vt = np.linalg.svd(linear)
+    return vt.T @ np.diag(sigma) @ vt
 
 
 def core_mesh(core, V, F, triangle_polygon):

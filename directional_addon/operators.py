@@ -595,19 +595,24 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     def prepare(self, context, core):
         start = time.perf_counter()
         ob = context.active_object
-        V, F, poly = mesh_data.read_mesh(ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers)
-        mesh = mesh_data.core_mesh(core, V, F, poly)
+        V, F, poly, sharp = mesh_data.read_mesh(ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers,
+                                                marked_sharp=True)
+        # quads square in the world: an object scaled unevenly is remeshed as it looks
+        stretch = mesh_data.stretch(ob)
+        if np.abs(stretch - stretch[0, 0] * np.eye(3)).max() <= 1e-6 * stretch[0, 0]:
+            stretch = np.eye(3)
+        mesh = mesh_data.core_mesh(core, V @ stretch.T, F, poly)
         features = None
-        if self.use_sharp and not self.use_modifiers:
-            marked = mesh_data.edge_flags(ob.data, "sharp_edge")
-            if marked.any():
-                features = mesh_data.blender_edges_to_core(ob.data, mesh, marked)
+        if self.use_sharp and len(sharp):
+            features = mesh_data.match_edges(sharp, mesh.EV, len(mesh.V)) >= 0
         guide_faces = guide_directions = None
         if self.align_strokes:
-            guide_faces, guide_directions = core.stroke_constraints(mesh, guide_strokes(context, ob, self.guide_object))
+            strokes = [line @ stretch.T for line in guide_strokes(context, ob, self.guide_object)]
+            guide_faces, guide_directions = core.stroke_constraints(mesh, strokes)
         symmetry = None
         if self.symmetry != 'NONE':
-            symmetry = (np.zeros(3), np.eye(3)["XYZ".index(self.symmetry)])
+            normal = np.linalg.solve(stretch, np.eye(3)["XYZ".index(self.symmetry)])
+            symmetry = (np.zeros(3), normal / np.linalg.norm(normal))
         options = dict(sharp_angle=self.sharp_angle if self.use_sharp else None, align_boundary=self.align_boundary,
                        curvature_weight=self.curvature_weight, feature_edges=features, guide_faces=guide_faces,
                        guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive,
@@ -618,14 +623,16 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         def work(progress):
             return core.quad_remesh(mesh, target, progress=progress, **options)
 
-        return work, lambda context, result: self.write(context, result, start)
+        return work, lambda context, result: self.write(context, result, start, stretch)
 
-    def write(self, context, result, start):
+    def write(self, context, result, start, stretch):
         ob = context.active_object
         results.remove_previous(ob, "quad_remesh")
         degrees = np.array([len(f) for f in result.faces])
-        data = results.new_mesh(ob.name + ".quads", result.V, result.faces)
+        data = results.new_mesh(ob.name + ".quads", np.linalg.solve(stretch, result.V.T).T, result.faces)
+        results.match_look(ob.data, data)
         out = results.link_result(context, ob, "quad_remesh", data, ob.name + ".quads")
+        results.make_active(context, out, ob)
         if self.hide_original:
             ob.hide_set(True)
         valence = np.bincount(np.concatenate(result.faces), minlength=len(result.V)) if result.faces else np.zeros(0)

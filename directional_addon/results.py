@@ -10,8 +10,9 @@ KIND_KEY = "directional_kind"
 
 
 def remove_previous(source, kind):
-    """Delete the result objects of this kind made earlier from ``source``."""
-    for ob in [o for o in bpy.data.objects if o.get(SOURCE_KEY) == source.name and o.get(KIND_KEY) == kind]:
+    """Delete the result objects of this kind made earlier from ``source`` (whatever either
+    is called now)."""
+    for ob in [o for o in bpy.data.objects if o.get(SOURCE_KEY) == source and o.get(KIND_KEY) == kind]:
         data = ob.data
         bpy.data.objects.remove(ob, do_unlink=True)
         if data is not None and data.users == 0:
@@ -33,12 +34,37 @@ def link_result(context, source, kind, data, name):
     """A new object holding ``data`` next to ``source`` (same transform, same collections)."""
     ob = bpy.data.objects.new(name, data)
     ob.matrix_world = source.matrix_world.copy()
-    ob[SOURCE_KEY] = source.name
+    ob[SOURCE_KEY] = source  # the object itself, which a rename does not change
     ob[KIND_KEY] = kind
     collections = source.users_collection or (context.scene.collection,)
     for c in collections:
         c.objects.link(ob)
     return ob
+
+
+def make_active(context, ob, source):
+    """Select ``ob`` alone (instead of ``source``) and make it the active object, as
+    Blender does with an object an operator adds."""
+    if source.select_get():
+        source.select_set(False)
+    ob.select_set(True)
+    context.view_layer.objects.active = ob
+
+
+def match_look(source, mesh):
+    """Give a new mesh the source mesh's materials and its shading: smooth where most of
+    the source's faces are smooth, flat otherwise."""
+    for material in source.materials:
+        mesh.materials.append(material)
+    flat = source.attributes.get("sharp_face")
+    n = len(source.polygons)
+    values = np.zeros(n, dtype=bool)
+    if flat is not None and flat.domain == 'FACE' and n:
+        flat.data.foreach_get("value", values)
+    if n and values.mean() > 0.5:
+        mesh.shade_flat()
+    else:
+        mesh.shade_smooth()
 
 
 def new_mesh(name, V, F=None):
