@@ -189,6 +189,8 @@ class _ForwardColumns:
 
 
 _SCHUR_BLOCK = 32  # rows of the Schur system's Cholesky factor computed together
+_MOST_PENDING = 1000  # variables fixed since the factorization, before it is made again
+_MOST_PENDING_FORWARD = 4000  # the same, for A alone factorized
 
 
 class ConstrainedSolver:
@@ -198,7 +200,9 @@ class ConstrainedSolver:
     when it was factorized) is quasi-definite. Variables fixed later enter through a dense
     Schur complement ``S = E_p K^-1 E_p^T`` over them, whose entries are computed once per
     variable, and whose Cholesky factor grows, in blocks, by the rows of the variables
-    each solve adds; past ``max_pending`` of them the base is factorized again with all of them.
+    each solve adds; past ``max_pending`` of them the base is factorized again with all of them
+    (by default 1000, or 4000 while the base is A alone: the sparse forward solves keep
+    a large Schur system cheaper than the constrained factorization it would give way to).
     Without constraints K = A is factorized with symmetric pivots, and S comes from sparse
     forward solves (:class:`_ForwardColumns`); otherwise from full solves. Iterative
     refinement against the unregularised system makes the result exact for consistent,
@@ -209,7 +213,7 @@ class ConstrainedSolver:
     are ``fixing @ x``.
     """
 
-    def __init__(self, A, C, b, d, reg, max_pending=1000, fixing=None):
+    def __init__(self, A, C, b, d, reg, max_pending=None, fixing=None):
         self.A, self.C, self.b, self.d, self.reg = A, C, b, d, reg
         self.n = A.shape[0]
         self.fixing = sp.identity(self.n, format="csr") if fixing is None else sp.csr_matrix(fixing)
@@ -316,7 +320,7 @@ class ConstrainedSolver:
     def solve(self, fixed_cols=(), fixed_vals=()):
         fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)
         nb = len(self._base) if self._base is not None else 0
-        if self._base is None or fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self.max_pending:
+        if self._base is None or fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self._most_pending():
             self._factor(fixed_cols, fixed_vals)
         elif nb and not np.array_equal(self._rhs[self.n + self.m - nb:], fixed_vals[:nb]):
             self._rhs[self.n + self.m - nb:] = fixed_vals[:nb]
@@ -331,6 +335,11 @@ class ConstrainedSolver:
             self._factor(fixed_cols, fixed_vals)
             z, _ = self._refined(fixed_cols, fixed_vals)
         return z
+
+    def _most_pending(self):
+        if self.max_pending is not None:
+            return self.max_pending
+        return _MOST_PENDING_FORWARD if self._forward is not None else _MOST_PENDING
 
     def violation(self, z, fixed_cols=(), fixed_vals=()):
         """Largest violation of the constraints (and fixed values) by a solution z."""
