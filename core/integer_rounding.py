@@ -94,11 +94,12 @@ def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, rel
         Variables a, b and a sign s: a - b must keep the sign s (a singular value on the
         inner side of a boundary isoline); a choice that puts it on or across counts as
         a contradiction too.
-    relax : callable(variable) -> ((k,) int64, bool, callable() -> SeamLattice or None), optional
+    relax : callable(variable) -> ((k,) int64, bool, callable(fixed) -> SeamLattice or None), optional
         With a lattice, for a variable that cannot be fixed in an earlier stage: every
         variable of its vertex, whether that vertex was held on the grid (its
-        integrality is then given up), and a builder of the lattice without it (which
-        gives None if it cannot be built). A vertex that was not (on a boundary isoline
+        integrality is then given up), and a builder of the lattice without it, with
+        the values ``fixed`` ((variables, values)) fixed in it (which gives None if it
+        cannot be built). A vertex that was not (on a boundary isoline
         only) keeps the lattice as it is, unless some of its variables had been fixed.
     first : sequence of (variable, integer value), optional
         Choices made together before the stages, in one solve; one that the choices before
@@ -269,10 +270,8 @@ class IntegerRounding:
         if on_the_grid or not keep.all():
             self.fixed_cols[:] = np.asarray(self.fixed_cols, dtype=np.int64)[keep].tolist()
             self.fixed_vals[:] = np.asarray(self.fixed_vals)[keep].tolist()
-            self.lattice = build()
-            if self.lattice is not None:  # else rounding goes on as without a lattice
-                for fc, fv in zip(self.fixed_cols, self.fixed_vals):
-                    self.lattice.fix(fc, fv)
+            # None: rounding goes on as without a lattice
+            self.lattice = build((self.fixed_cols, self.fixed_vals))
         return released
 
 

@@ -253,7 +253,7 @@ def _integer_kernel(H):
     return W[:, alive]
 
 
-def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, equalities=None):
+def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, equalities=None, fixed=None):
     """Lattice of the integer translations (and values at ``integer_vertices``).
 
     Parameters
@@ -269,6 +269,10 @@ def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, e
     equalities : (q, 3) int64, optional
         Rows ``(wa, wb, i)``: function i takes one value at cut vertices wa and wb. Both
         must be rounded (in ``integer_components``).
+    fixed : ((k,) int64, (k,) float64), optional
+        Variables of the lattice and their (admissible, integer) values: the lattice is
+        built restricted to them, as :meth:`SeamLattice.fix` would leave it, but in one
+        elimination with the seam conditions.
 
     Returns
     -------
@@ -349,6 +353,13 @@ def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, e
             row = {c: v for c, v in row.items() if v}
             if row:
                 rows.append(row)
+        if fixed is not None and len(fixed[0]):
+            one, n_cols = n_cols, n_cols + 1  # a column that is 1: the fixed values
+            for v, value in zip(np.asarray(fixed[0], dtype=np.int64).tolist(), fixed[1]):
+                w, i = divmod(v, n)
+                row = {v - n_f_vars: 1} if v >= n_f_vars else linear_row(i, *copy_of(w))
+                row[one] = -int(value)
+                rows.append(row)
     except _NotIntegral:
         return None
 
@@ -388,10 +399,22 @@ def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, e
             continue
         copy_rows.append(linear_row(i, p, A, T))
         variables.append(np.array([w * n + i]))
+    if fixed is not None and len(fixed[0]):
+        copy_rows.append({n_cols - 1: 1})
+        variables.append(np.array([-1]))
     Z = sp.vstack([sp.eye(k_cut * n, n_cols, dtype=np.int64, format="csr"),
                    sparse_rows(copy_rows, n_cols)], format="csr")
-    basis = (Z @ U) @ Y
-    return SeamLattice(np.concatenate(variables), np.asarray(basis, dtype=np.int64))
+    basis = np.asarray((Z @ U) @ Y, dtype=np.int64)
+    lattice = SeamLattice(np.concatenate(variables), basis)
+    if fixed is None or not len(fixed[0]):
+        return lattice
+    try:
+        lattice.fix(-1, 1)
+    except ValueError:
+        return None  # the fixed values contradict each other
+    kept = SeamLattice(lattice.variables[:-1], lattice.basis[:-1])
+    kept.offset = lattice.offset[:-1]
+    return kept
 
 
 def seam_basis(conditions):

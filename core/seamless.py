@@ -371,11 +371,12 @@ class SeamlessIntegrator:
         A_full = sp.bmat([[A, None], [None, sp.csr_matrix((k_cut * n, k_cut * n))]], format="csr")
         return A_full, np.r_[b, np.zeros(k_cut * n)], regularizer(A)
 
-    def _lattice_for(self, integer_vertices):
-        """SeamLattice (or None) with the values at these original vertices integral."""
+    def _lattice_for(self, integer_vertices, fixed=None):
+        """SeamLattice (or None) with the values at these original vertices integral (and
+        ``fixed``, (variables, values), as given)."""
         n = self.n
         return seam_lattice(self.conditions, integer_vertices, self.gauge,
-                            np.c_[self.boundary_vars // n, self.boundary_vars % n], self.boundary)
+                            np.c_[self.boundary_vars // n, self.boundary_vars % n], self.boundary, fixed)
 
     def _release(self, variable):
         """For the rounding: leave the singular vertex of ``variable`` off the grid (see
@@ -386,7 +387,7 @@ class SeamlessIntegrator:
         self._on_grid = self._on_grid[self._on_grid != p]
         copies = np.flatnonzero(cut.to_original == p)
         on_grid = self._on_grid
-        return (copies[:, None] * n + np.arange(n)).ravel(), was_on_grid, lambda: self._lattice_for(on_grid)
+        return (copies[:, None] * n + np.arange(n)).ravel(), was_on_grid, lambda fixed: self._lattice_for(on_grid, fixed)
 
     def _integer_map(self, rounding, reround, progress, foresee_collisions, first=(), most_folds=None):
         """The map rounded (the choices ``first`` made before all others), solved again

@@ -4,6 +4,8 @@ import pytest
 from core.elimination import eliminate
 from core.seam_lattice import SeamLattice, _integer_kernel
 
+from conftest import load_field
+
 
 def test_a_fixed_value_leaves_only_the_values_of_the_right_parity():
     # z = (y0 + y1, y0 - y1): the integer points with z0 + z1 even, as around a +1/4 cone
@@ -66,3 +68,29 @@ def test_fixing_values_one_at_a_time_in_any_order_gives_the_same_lattice():
         found.append((lattice.rank, near.tolist(), steps.tolist()))
     assert found[0] == found[1]
     assert found[0][1][:4] == point[:4].tolist() and found[0][2][:4] == [0, 0, 0, 0]
+
+
+def test_a_lattice_built_with_fixed_values_is_the_lattice_with_them_fixed():
+    """Building the seam lattice with values fixed (in the one elimination) gives what fixing
+    them one at a time does: the same admissible values and spacings of every variable.
+    Bumpy's field with its cones on grid points; one variable in 25 fixed at a
+    random point of the lattice."""
+    import core
+    from core.seamless import SeamlessIntegrator
+
+    field = core.split_cones(core.principal_matching(load_field("bumpy.rawfield")))
+    integrator = SeamlessIntegrator(field, 8.0, round_singularities=True)
+    lattice = integrator._lattice_for(integrator.on_grid)
+    rng = np.random.default_rng(3)
+    point = lattice.offset + lattice.basis @ rng.integers(-3, 4, size=lattice.basis.shape[1])
+    at = dict(zip(lattice.variables.tolist(), point.tolist()))
+    chosen = rng.choice(lattice.variables, size=len(lattice.variables) // 25, replace=False).tolist()
+    for v in chosen:
+        if lattice.nearest([v], [at[v]])[1][0]:
+            lattice.fix(v, at[v])
+    built = integrator._lattice_for(integrator.on_grid, (chosen, [at[v] for v in chosen]))
+    probe = rng.uniform(-20, 20, size=len(lattice.variables))
+    near, steps = lattice.nearest(lattice.variables, probe)
+    near_built, steps_built = built.nearest(lattice.variables, probe)
+    assert steps_built.tolist() == steps.tolist() and near_built.tolist() == near.tolist()
+    assert len(chosen) < np.count_nonzero(steps == 0) < len(steps)  # fixed, and determined by them

@@ -383,7 +383,7 @@ def test_a_vertex_released_from_a_boundary_isoline_alone_keeps_the_lattice():
         built = []
 
         def relax(variable):
-            def build():
+            def build(fixed):
                 built.append(variable)
                 return SeamLattice([0, 1], [[1], [1]])
             return np.array([variable]), on_the_grid, build
