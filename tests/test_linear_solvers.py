@@ -102,3 +102,20 @@ def test_forward_columns_reach_the_rows_l_reaches_through_its_elimination_tree()
         P = sp.csr_matrix((np.ones(n), (lu.perm_r, np.arange(n))), shape=(n, n))  # (P B)[perm_r[i]] = B[i]
         dense = np.linalg.solve(L.toarray(), (P @ B).toarray())
         np.testing.assert_allclose(forward.solve(B).toarray(), dense, atol=1e-10)
+
+
+def test_past_a_thousand_fixed_values_a_factorization_of_a_alone_is_kept():
+    """The rounding of a crowded field fixes thousands of values: with A factorized alone
+    they all enter through the Schur system (a constrained factorization past 1,000 of
+    them cost more than it saved); the solutions stay those of a direct solve."""
+    A, b = graph_laplacian_system("train-station.off")
+    n = A.shape[0]
+    solver = ConstrainedSolver(A, sp.csr_matrix((0, n)), b, np.zeros(0), 1e-12)
+    solver.solve()
+    order = np.random.default_rng(7).permutation(n)
+    values = np.random.default_rng(8).integers(-3, 4, n).astype(float)
+    for count in (400, 800, 1200, 1500):
+        cols = order[:count].tolist()
+        x = solver.solve(cols, values[cols])
+    assert solver._base == []  # still the first factorization, of A alone
+    np.testing.assert_allclose(x, eliminated(A, b, cols, values[cols]), atol=1e-8, rtol=0)
