@@ -566,31 +566,9 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
                       "(the original stays untouched)")
     bl_options = {'REGISTER', 'UNDO'}
 
-    target_faces: IntProperty(name="Target Faces", description="About how many quads to make",
-                              default=2000, min=8, max=1_000_000)
-    sharp_angle: FloatProperty(name="Sharp Angle",
-                               description="Follow edges sharper than this, along their smoothed course, where that "
-                                           "costs no extra singularities (edges marked sharp are followed exactly)",
-                               subtype='ANGLE', default=math.radians(40), min=0.0, max=math.pi)
-    use_sharp: BoolProperty(name="Follow Sharp Features", description="Follow sharp edges (by angle and marked)",
-                            default=True)
-    align_boundary: BoolProperty(name="Follow Boundaries", description="Follow the mesh boundary, with it on grid lines so that quads reach it", default=True)
-    curvature_weight: FloatProperty(name="Curvature", description="Soft alignment to principal curvature (0: off)",
-                                    default=0.0, min=0.0, max=100.0)
-    use_modifiers: BoolProperty(name="Apply Modifiers", description="Remesh the mesh with its modifiers applied",
-                                default=True)
-    hide_original: BoolProperty(name="Hide Original", description="Hide the original object afterwards",
-                                default=False)
-    injective: BoolProperty(name="No Fold-Overs", description="Remove fold-overs from the parameterization "
-                                                              "before meshing (they make overlapping quads)",
-                            default=True)
-    adaptive: REMESH_PROPERTIES["adaptive"]
-    tolerance: REMESH_PROPERTIES["tolerance"]
-    fit_surface: REMESH_PROPERTIES["fit_surface"]
-    relax_field: REMESH_PROPERTIES["relax_field"]
-    symmetry: DESIGN_PROPERTIES["symmetry"]
-    align_strokes: DESIGN_PROPERTIES["align_strokes"]
-    guide_object: DESIGN_PROPERTIES["guide_object"]
+    # the sidebar's settings
+    __annotations__ = dict(REMESH_PROPERTIES, **{name: DESIGN_PROPERTIES[name]
+                                                 for name in ("symmetry", "align_strokes", "guide_object")})
 
     def prepare(self, context, core):
         start = time.perf_counter()
@@ -737,10 +715,7 @@ class DIRECTIONAL_OT_import_field(_MeshOperator, ImportHelper, bpy.types.Operato
         V, F, poly = mesh_data.read_mesh(ob)
         mesh = mesh_data.core_mesh(core, V, F, poly)
         if ext == ".rawfield":
-            N, vectors = core.read_raw_field(path)
-            if len(vectors) != mesh.n_faces:
-                raise mesh_data.BlenderMeshError(
-                    f"{os.path.basename(path)} has {len(vectors)} faces but the mesh has {mesh.n_faces} triangles.")
+            N, vectors = _read_raw_field(core, path, mesh.n_faces)
             mesh_data.store_field(ob.data, vectors, poly, "imported")
             self.report({'INFO'}, f"Imported a {N}-field.")
         elif ext == ".sings":
@@ -765,6 +740,58 @@ class DIRECTIONAL_OT_import_field(_MeshOperator, ImportHelper, bpy.types.Operato
             self.report({'INFO'}, f"Imported the matching of a {N}-field.")
         else:
             raise core.SettingsError("Choose a .rawfield, .sings or .matching file.")
+        return {'FINISHED'}
+
+
+def _read_raw_field(core, path, n_triangles):
+    """(N, (n_triangles, N, 3) vectors) of a .rawfield meant for a mesh of ``n_triangles``."""
+    N, vectors = core.read_raw_field(path)
+    if len(vectors) != n_triangles:
+        raise mesh_data.BlenderMeshError(
+            f"{os.path.basename(path)} has {len(vectors)} faces but the mesh has {n_triangles} triangles.")
+    return N, vectors
+
+
+class DIRECTIONAL_OT_import_off(ImportHelper, bpy.types.Operator):
+    bl_idname = "directional.import_off"
+    bl_label = "Import OFF"
+    bl_description = ("Read a mesh in the OFF format (Directional's and many research data sets'), with the "
+                      "field of a .rawfield file of the same name beside it")
+    bl_options = {'REGISTER', 'UNDO'}
+
+    filename_ext = ".off"
+    filter_glob: StringProperty(default="*.off", options={'HIDDEN'})
+    load_field: BoolProperty(name="Field Beside It", description="Also read the .rawfield file of the same name, "
+                                                                  "if there is one, as the mesh's field",
+                             default=True)
+
+    def execute(self, context):
+        core = _core()
+        field_path = os.path.splitext(self.filepath)[0] + ".rawfield"
+        field = None
+        try:  # everything read and checked before anything is made
+            if not self.filepath.lower().endswith(".off"):
+                raise core.SettingsError("Choose an .off file.")
+            read = core.read_mesh(self.filepath)
+            if self.load_field and os.path.exists(field_path):
+                if any(len(f) != 3 for f in read.faces):
+                    raise mesh_data.BlenderMeshError(f"{os.path.basename(field_path)} is given per triangle, but "
+                                                     f"the mesh has other polygons.")
+                field = _read_raw_field(core, field_path, len(read.faces))
+        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
+            self.report({'ERROR'}, str(error))
+            return {'CANCELLED'}
+        name = os.path.splitext(os.path.basename(self.filepath))[0]
+        ob = bpy.data.objects.new(name, results.new_mesh(name, read.V, read.faces))
+        if field is not None:
+            mesh_data.store_field(ob.data, field[1], np.arange(len(read.faces)), "imported")
+        context.collection.objects.link(ob)
+        for other in context.selected_objects:
+            other.select_set(False)
+        ob.select_set(True)
+        context.view_layer.objects.active = ob
+        self.report({'INFO'}, f"Imported {len(read.V)} vertices and {len(read.faces)} faces"
+                              + (f", with a {field[0]}-field." if field else "."))
         return {'FINISHED'}
 
 
@@ -808,6 +835,7 @@ class DIRECTIONAL_OT_export_field(_MeshOperator, ExportHelper, bpy.types.Operato
 
 
 def menu_import(self, context):
+    self.layout.operator(DIRECTIONAL_OT_import_off.bl_idname, text="OFF Mesh (.off)")
     self.layout.operator(DIRECTIONAL_OT_import_field.bl_idname, text="Directional Field (.rawfield/.sings/.matching)")
 
 
@@ -825,6 +853,7 @@ classes = (
     DIRECTIONAL_OT_parameterize,
     DIRECTIONAL_OT_quad_remesh,
     DIRECTIONAL_OT_import_field,
+    DIRECTIONAL_OT_import_off,
     DIRECTIONAL_OT_export_field,
 )
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)

@@ -1,9 +1,11 @@
-"""The "Directional" tab of the 3D viewport sidebar, in the order of the workflow."""
+"""The "Directional" tab of the 3D viewport sidebar: Quad Remesh first (it needs no field
+designed beforehand), then the field's workflow in its order; and Quad Remesh in the
+Object menu."""
 
 import bpy
 
 from . import mesh_data
-from .properties import DESIGN_SETTINGS
+from .properties import DESIGN_SETTINGS, REMESH_SETTINGS
 
 
 class _DirectionalPanel:
@@ -18,6 +20,7 @@ class _DirectionalPanel:
 
 class VIEW3D_PT_directional_field(_DirectionalPanel, bpy.types.Panel):
     bl_label = "Field"
+    bl_order = 1
 
     def draw(self, context):
         settings = context.scene.directional
@@ -60,6 +63,7 @@ class VIEW3D_PT_directional_field(_DirectionalPanel, bpy.types.Panel):
 
 class VIEW3D_PT_directional_singularities(_DirectionalPanel, bpy.types.Panel):
     bl_label = "Singularities"
+    bl_order = 2
 
     def draw(self, context):
         settings = context.scene.directional
@@ -77,6 +81,7 @@ class VIEW3D_PT_directional_singularities(_DirectionalPanel, bpy.types.Panel):
 
 class VIEW3D_PT_directional_visualize(_DirectionalPanel, bpy.types.Panel):
     bl_label = "Visualize"
+    bl_order = 3
 
     def draw(self, context):
         settings = context.scene.directional
@@ -94,6 +99,7 @@ class VIEW3D_PT_directional_visualize(_DirectionalPanel, bpy.types.Panel):
 
 class VIEW3D_PT_directional_parameterize(_DirectionalPanel, bpy.types.Panel):
     bl_label = "Parameterize"
+    bl_order = 4
 
     def draw(self, context):
         settings = context.scene.directional
@@ -110,27 +116,65 @@ class VIEW3D_PT_directional_parameterize(_DirectionalPanel, bpy.types.Panel):
 
 
 class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):
-    bl_label = "Remesh"
+    bl_label = "Quad Remesh"
+    bl_order = 0
 
     def draw(self, context):
         settings = context.scene.directional
         layout = self.layout
         layout.use_property_split = True
-        layout.prop(settings, "remesh_faces")
-        layout.prop(settings, "remesh_curvature")
+        layout.prop(settings, "remesh_target_faces")
+        row = layout.row(heading="Symmetry")
+        row.prop(settings, "symmetry", expand=True)
+        col = layout.column(heading="Follow")
+        col.prop(settings, "remesh_use_sharp", text="Sharp Edges")
+        row = col.row()
+        row.active = settings.remesh_use_sharp
+        row.prop(settings, "remesh_sharp_angle")
+        col.prop(settings, "remesh_align_boundary", text="Boundaries")
+        col.prop(settings, "align_strokes", text="Guide Strokes")
         layout.prop(settings, "remesh_adaptive")
-        layout.prop(settings, "remesh_tolerance")
-        layout.prop(settings, "remesh_fit_surface")
-        layout.prop(settings, "remesh_relax_field")
-        layout.label(text="Symmetry and guide strokes: as in the Field panel")
+        col = layout.column(heading="Object")
+        col.prop(settings, "remesh_use_modifiers")
+        col.prop(settings, "remesh_hide_original")
         op = layout.operator("directional.quad_remesh", icon='MOD_REMESH')
-        op.target_faces, op.curvature_weight = settings.remesh_faces, settings.remesh_curvature
-        op.adaptive, op.symmetry = settings.remesh_adaptive, settings.symmetry
-        op.tolerance, op.fit_surface = settings.remesh_tolerance, settings.remesh_fit_surface
-        op.relax_field = settings.remesh_relax_field
-        op.align_strokes, op.guide_object = settings.align_strokes, settings.guide_object
+        for name in REMESH_SETTINGS:
+            setattr(op, name, getattr(settings, "remesh_" + name))
+        op.symmetry, op.align_strokes, op.guide_object = settings.symmetry, settings.align_strokes, settings.guide_object
 
 
-classes = (VIEW3D_PT_directional_field, VIEW3D_PT_directional_singularities, VIEW3D_PT_directional_visualize,
-           VIEW3D_PT_directional_parameterize, VIEW3D_PT_directional_remesh)
-register, unregister = bpy.utils.register_classes_factory(classes)
+class VIEW3D_PT_directional_remesh_advanced(_DirectionalPanel, bpy.types.Panel):
+    bl_label = "Advanced"
+    bl_parent_id = "VIEW3D_PT_directional_remesh"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    def draw(self, context):
+        settings = context.scene.directional
+        layout = self.layout
+        layout.use_property_split = True
+        for name in ("curvature_weight", "tolerance", "fit_surface", "relax_field", "injective"):
+            layout.prop(settings, "remesh_" + name)
+        row = layout.row()
+        row.active = settings.align_strokes
+        row.prop_search(settings, "guide_object", bpy.data, "objects")
+
+
+def object_menu_entry(self, context):
+    """Quad Remesh in the 3D viewport's Object menu (and so in the F3 search)."""
+    self.layout.separator()
+    self.layout.operator("directional.quad_remesh", icon='MOD_REMESH')
+
+
+classes = (VIEW3D_PT_directional_remesh, VIEW3D_PT_directional_remesh_advanced, VIEW3D_PT_directional_field,
+           VIEW3D_PT_directional_singularities, VIEW3D_PT_directional_visualize, VIEW3D_PT_directional_parameterize)
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
+
+
+def register():
+    _register_classes()
+    bpy.types.VIEW3D_MT_object.append(object_menu_entry)
+
+
+def unregister():
+    bpy.types.VIEW3D_MT_object.remove(object_menu_entry)
+    _unregister_classes()

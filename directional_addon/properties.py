@@ -5,6 +5,7 @@ import math
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+SHARP_ANGLE = math.radians(40)  # one default wherever edges sharper than an angle are followed
 
 # Field-design settings: shown in the panel and taken by directional.design_field.
 DESIGN_METHODS = [
@@ -39,7 +40,7 @@ DESIGN_PROPERTIES = dict(
                                  description="Align to edges whose faces meet at more than the sharp angle",
                                  default=False),
     sharp_angle=FloatProperty(name="Sharp Angle", description="Dihedral angle above which an edge is sharp",
-                               subtype='ANGLE', default=math.radians(45), min=0.0, max=math.pi),
+                               subtype='ANGLE', default=SHARP_ANGLE, min=0.0, max=math.pi),
     constraint=EnumProperty(
         name="Constraints", description="How strictly the field follows the chosen edges",
         items=[('HARD', "Exact", "The field follows the edges exactly"),
@@ -73,6 +74,28 @@ DESIGN_PROPERTIES = dict(
 
 # Quad-remesh settings: in the panel as remesh_<name>, taken by directional.quad_remesh as <name>.
 REMESH_PROPERTIES = dict(
+    target_faces=IntProperty(name="Quad Count", description="About how many quads to make",
+                             default=2000, min=8, max=1_000_000),
+    use_sharp=BoolProperty(name="Follow Sharp Edges",
+                           description="Run edge loops along sharp edges: those marked sharp, and those sharper "
+                                       "than the angle below", default=True),
+    sharp_angle=FloatProperty(name="Sharp Angle",
+                              description="Follow edges sharper than this, along their smoothed course, where that "
+                                          "costs no extra singularities (edges marked sharp are followed exactly)",
+                              subtype='ANGLE', default=SHARP_ANGLE, min=0.0, max=math.pi),
+    align_boundary=BoolProperty(name="Follow Boundaries",
+                                description="Run edge loops along open borders, with quads reaching them",
+                                default=True),
+    use_modifiers=BoolProperty(name="Apply Modifiers", description="Remesh the mesh as its modifiers make it",
+                               default=True),
+    hide_original=BoolProperty(name="Hide Original", description="Hide the original object afterwards",
+                               default=False),
+    curvature_weight=FloatProperty(name="Follow Curvature",
+                                   description="How much the quads turn to follow the surface's principal curvature "
+                                               "directions (0: not at all)", default=0.0, min=0.0, max=100.0),
+    injective=BoolProperty(name="No Overlaps",
+                           description="Remove fold-overs from the parameterization before meshing (they make "
+                                       "overlapping quads)", default=True),
     adaptive=FloatProperty(name="Adaptive Density",
                            description="How much smaller the quads get where the surface bends (0: uniform)",
                            default=0.0, min=0.0, max=1.0, subtype='FACTOR'),
@@ -106,10 +129,6 @@ class DirectionalSettings(bpy.types.PropertyGroup):
                                        description="Put the mesh boundary on integer grid lines", default=False)
     uv_pack: BoolProperty(name="Packed Layer", description="Also add a layer packed into the unit square (xatlas)",
                           default=False)
-    remesh_faces: IntProperty(name="Target Faces", description="About how many quads to make",
-                              default=2000, min=8, max=1_000_000)
-    remesh_curvature: FloatProperty(name="Curvature", description="Soft alignment to principal curvature (0: off)",
-                                    default=0.0, min=0.0, max=100.0)
     __annotations__.update({"remesh_" + name: prop for name, prop in REMESH_PROPERTIES.items()})
     glyph_sparsity: FloatProperty(name="Sparsity", description="Draw glyphs on about one face in this many",
                                   default=1.0, min=1.0, max=1000.0)
@@ -118,6 +137,7 @@ class DirectionalSettings(bpy.types.PropertyGroup):
 
 
 DESIGN_SETTINGS = tuple(DESIGN_PROPERTIES)
+REMESH_SETTINGS = tuple(REMESH_PROPERTIES)
 
 
 def register():
