@@ -1,9 +1,8 @@
-"""The README's core example runs as written (on the data it names)."""
+"""The README's core example runs as written, with nothing given to it (on the data it names)."""
 
 import os
 import re
 
-import core
 from conftest import DATA, ROOT
 
 
@@ -12,6 +11,6 @@ def test_the_core_example_in_the_readme_runs(monkeypatch):
         text = f.read()
     (code,) = re.findall(r"```python\n(import core.*?)```", text, flags=re.S)
     monkeypatch.chdir(DATA)
-    scope = {"points": core.read_mesh("bumpy.off").V[:6:2]}  # a stroke along the surface
+    scope = {}
     exec(compile(code, "README.md", "exec"), scope)
     assert scope["remeshed"].pure_quad
