@@ -55,7 +55,8 @@ def empty_scene(extension):
     """Remove every object and data-block a test made (factory settings would also
     reset the preferences and so disable the extension)."""
     yield
-    kinds = ["objects", "meshes", "materials", "pointclouds", "grease_pencils", "grease_pencils_v3", "annotations"]
+    kinds = ["objects", "meshes", "materials", "pointclouds", "grease_pencils", "grease_pencils_v3", "annotations",
+             "collections"]
     ids = [item for kind in kinds if hasattr(bpy.data, kind) for item in getattr(bpy.data, kind)]
     bpy.data.batch_remove(ids)
 

@@ -175,6 +175,14 @@ def test_pipeline_on_real_meshes(mesh_name, core):
     assert len(_results(ob, "glyphs")) == 1
     assert geometry_snapshot(ob) == before
 
+    # the helpers are in the source's own collection inside the source's, nothing beside it
+    helpers = [c for c in bpy.data.collections if c.get("directional_source") == ob]
+    assert len(helpers) == 1 and helpers[0].name == ob.name + " Directional"
+    assert helpers[0].name in ob.users_collection[0].children
+    assert {o.name for o in helpers[0].objects} == {o.name for o in _results(ob, "glyphs") + _results(ob, "streamlines")
+                                                   + _results(ob, "singularities")}
+    assert [o.name for o in ob.users_collection[0].objects] == [ob.name]
+
 
 def test_quad_field_survives_storage(core):
     """A field designed on quads is stored once per polygon without loss."""
@@ -480,6 +488,7 @@ def test_quad_remesh_result_is_selected_and_looks_like_its_source():
     assert run(bpy.ops.directional.quad_remesh, ob, target_faces=800) == {'FINISHED'}
     (quads,) = _results(ob, "quad_remesh")
     assert bpy.context.view_layer.objects.active == quads and quads.select_get() and not ob.select_get()
+    assert list(quads.users_collection) == list(ob.users_collection)  # beside it, not among the helpers
     assert list(quads.data.materials) == [material]
     assert all(p.use_smooth for p in quads.data.polygons)
     ob.name = "Renamed"

@@ -609,7 +609,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         degrees = np.array([len(f) for f in result.faces])
         data = results.new_mesh(ob.name + ".quads", np.linalg.solve(stretch, result.V.T).T, result.faces)
         results.match_look(ob.data, data)
-        out = results.link_result(context, ob, "quad_remesh", data, ob.name + ".quads")
+        out = results.link_result(context, ob, "quad_remesh", data, ob.name + ".quads", helper=False)
         results.make_active(context, out, ob)
         if self.hide_original:
             ob.hide_set(True)

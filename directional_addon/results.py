@@ -11,7 +11,7 @@ KIND_KEY = "directional_kind"
 
 def remove_previous(source, kind):
     """Delete the result objects of this kind made earlier from ``source`` (whatever either
-    is called now)."""
+    is called now), and the source's helper collection once it is empty."""
     for ob in [o for o in bpy.data.objects if o.get(SOURCE_KEY) == source and o.get(KIND_KEY) == kind]:
         data = ob.data
         bpy.data.objects.remove(ob, do_unlink=True)
@@ -19,6 +19,23 @@ def remove_previous(source, kind):
             collection = _data_collection(data)
             if collection is not None:
                 collection.remove(data)
+    for helpers in [c for c in bpy.data.collections if c.get(SOURCE_KEY) == source]:
+        if not helpers.all_objects:
+            bpy.data.collections.remove(helpers)
+
+
+def helper_collection(context, source):
+    """The collection of ``source``'s helper objects (singularity markers, glyphs,
+    streamlines, grid lines), "<source> Directional" inside the source's collection;
+    made when first needed."""
+    for collection in bpy.data.collections:
+        if collection.get(SOURCE_KEY) == source:
+            return collection
+    collection = bpy.data.collections.new(source.name + " Directional")
+    collection[SOURCE_KEY] = source
+    parent = source.users_collection[0] if source.users_collection else context.scene.collection
+    parent.children.link(collection)
+    return collection
 
 
 def _data_collection(data):
@@ -30,13 +47,16 @@ def _data_collection(data):
     return gp if gp is not None and type(data).__name__ in ("GreasePencil", "GreasePencilv3") else None
 
 
-def link_result(context, source, kind, data, name):
-    """A new object holding ``data`` next to ``source`` (same transform, same collections)."""
+def link_result(context, source, kind, data, name, helper=True):
+    """A new object holding ``data`` with ``source``'s transform: a helper goes into the
+    source's :func:`helper_collection`, a result of its own (a new mesh) beside the
+    source, in its collections."""
     ob = bpy.data.objects.new(name, data)
     ob.matrix_world = source.matrix_world.copy()
     ob[SOURCE_KEY] = source  # the object itself, which a rename does not change
     ob[KIND_KEY] = kind
-    collections = source.users_collection or (context.scene.collection,)
+    collections = ((helper_collection(context, source),) if helper else
+                   source.users_collection or (context.scene.collection,))
     for c in collections:
         c.objects.link(ob)
     return ob

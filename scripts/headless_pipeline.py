@@ -183,7 +183,7 @@ def main():
 
     images = []
     if not args.no_render:
-        results = {o.get("directional_kind"): o for o in bpy.data.objects if o.get("directional_source") == ob.name}
+        results = {o.get("directional_kind"): o for o in bpy.data.objects if o.get("directional_source") == ob}
         results["quad_remesh"].hide_render = True
         results["glyphs"].data.materials.append(attribute_material("Directional Glyphs", "Color"))
         if results.get("singularities") is not None:
@@ -223,12 +223,12 @@ def main():
         stage("render the previews")
 
     me = ob.data
-    markers = [o for o in bpy.data.objects if o.get("directional_source") == ob.name
+    markers = [o for o in bpy.data.objects if o.get("directional_source") == ob
                and o.get("directional_kind") == "singularities"]
     n_sing = len(markers[0].data.attributes["index"].data) if markers else 0
     print(f"\nDirectional pipeline on {ob.name}: {len(me.vertices)} vertices, {len(me.polygons)} polygons")
     print(f"  field: N = {me['directional_field']['N']}, {n_sing} singularities")
-    quads = [o for o in bpy.data.objects if o.get("directional_source") == ob.name
+    quads = [o for o in bpy.data.objects if o.get("directional_source") == ob
              and o.get("directional_kind") == "quad_remesh"]
     if quads:
         core = sys.modules[MODULE + ".core"]
