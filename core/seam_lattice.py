@@ -281,140 +281,166 @@ def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, e
     reduction whose shifts are not integer unimodular matrices, a component mixed with
     others across the cut, or coefficients too large), where rounding goes on without it.
     """
-    n, k_cut, n_f_vars = conditions.n, conditions.n_cut_edges, conditions.first_translation
-    vertex, wf, wg, edge, Q_edge = conditions.vertex, conditions.wf, conditions.wg, conditions.edge, conditions.Q_edge
-    to_original = conditions.to_original
-    found = _seam_relations(n, vertex, wf, wg, edge, Q_edge)
-    if found is None:
-        return None
-    copies, relations = found
-    eye = np.eye(n, dtype=np.int64)
+    return SeamLatticeBuilder(conditions, gauge, integer_components, equalities).build(integer_vertices, fixed)
 
-    def copy_of(w):
-        """(vertex, A, T) of cut vertex w; a vertex off the cut is its own root."""
-        return copies.get(int(w)) or (int(to_original[w]), eye, {})
 
-    integer_vertices = np.unique(np.asarray(integer_vertices, dtype=np.int64))
-    column = {}  # (original vertex, root component) -> lattice column after the translations
-    for p in integer_vertices:
-        for j in range(n):
-            column[(int(p), j)] = len(column)
-    components = np.zeros((0, 2), dtype=np.int64) if integer_components is None else np.asarray(integer_components)
-    try:
-        for w, i in components:
-            p, A, _ = copy_of(w)
-            j = np.flatnonzero(A[i])
-            if j.size != 1:
-                raise _NotIntegral  # a component mixed with others across the cut
-            column.setdefault((p, int(j[0])), len(column))
-    except _NotIntegral:
-        return None
-    n_cols = n * k_cut + len(column)
+class SeamLatticeBuilder:
+    """:func:`seam_lattice` of one integration for any integer vertices and fixed values.
 
-    def linear_row(i, p, A, T, sign=1):
-        """{column: coefficient} of sign * function i of a copy (A, T) of vertex p."""
-        row = {}
-        for e, Te in T.items():
+    The rounding builds the lattice again every time it leaves a vertex off the grid;
+    what does not depend on the vertices rounded is found once: the copies of every
+    vertex and the loops around them, and the rows the loops give at vertices that are
+    not rounded (they tie translations only, whose columns come first in every build).
+    """
+
+    def __init__(self, conditions, gauge, integer_components=None, equalities=None):
+        self.conditions, self.gauge = conditions, np.asarray(gauge, dtype=np.int64)
+        self.components = (np.zeros((0, 2), dtype=np.int64) if integer_components is None
+                           else np.asarray(integer_components, dtype=np.int64))
+        self.equalities = np.zeros((0, 3), dtype=np.int64) if equalities is None else np.asarray(equalities)
+        c = conditions
+        self._found = _seam_relations(c.n, c.vertex, c.wf, c.wg, c.edge, c.Q_edge)
+        self._translation_rows = {}  # relation -> its rows where its vertex is not rounded
+
+    def build(self, integer_vertices, fixed=None):
+        """SeamLattice (or None) with the values at ``integer_vertices`` rounded and
+        ``fixed`` as given (see :func:`seam_lattice`)."""
+        if self._found is None:
+            return None
+        conditions = self.conditions
+        n, k_cut, n_f_vars = conditions.n, conditions.n_cut_edges, conditions.first_translation
+        to_original = conditions.to_original
+        copies, relations = self._found
+        components, gauge, equalities = self.components, self.gauge, self.equalities
+        eye = np.eye(n, dtype=np.int64)
+
+        def copy_of(w):
+            """(vertex, A, T) of cut vertex w; a vertex off the cut is its own root."""
+            return copies.get(int(w)) or (int(to_original[w]), eye, {})
+
+        integer_vertices = np.unique(np.asarray(integer_vertices, dtype=np.int64))
+        column = {}  # (original vertex, root component) -> lattice column after the translations
+        for p in integer_vertices:
             for j in range(n):
-                if Te[i, j]:
-                    row[e * n + j] = row.get(e * n + j, 0) + sign * int(Te[i, j])
-        for j in range(n):
-            if A[i, j]:
-                if (p, j) not in column:
-                    raise _NotIntegral  # a rounded value tied to a real one
-                c = n * k_cut + column[(p, j)]
-                row[c] = row.get(c, 0) + sign * int(A[i, j])
-        return row
-
-    rows = []
-
-    def add_rows(p, H, M):
-        """The rows H f(root of p) + sum_e M[e] tau_e = 0 that constrain the integers."""
-        real = np.array([(p, j) not in column for j in range(n)])
-        touching = np.flatnonzero(np.any(H[:, real] != 0, axis=1)) if real.any() else np.zeros(0, dtype=np.int64)
-        if touching.size:
-            if np.linalg.matrix_rank(H[np.ix_(touching, np.flatnonzero(real))].astype(float)) < touching.size:
-                raise _NotIntegral  # the real values cannot absorb these rows
-        Hi = H * ~real[None, :]  # the real values absorb the touching rows
-        for i in np.setdiff1d(np.arange(n), touching):
-            row = {c: v for c, v in linear_row(i, p, Hi, M).items() if v}
-            if row:
-                rows.append(row)
-
-    try:
-        for p, H, M in relations:
-            add_rows(p, H, M)
-        for w in np.asarray(gauge, dtype=np.int64):
-            add_rows(*copy_of(w))
-        for wa, wb, i in (np.zeros((0, 3), dtype=np.int64) if equalities is None else np.asarray(equalities)):
-            row = linear_row(i, *copy_of(wa))
-            for c, v in linear_row(i, *copy_of(wb), sign=-1).items():
-                row[c] = row.get(c, 0) + v
-            row = {c: v for c, v in row.items() if v}
-            if row:
-                rows.append(row)
-        if fixed is not None and len(fixed[0]):
-            one, n_cols = n_cols, n_cols + 1  # a column that is 1: the fixed values
-            for v, value in zip(np.asarray(fixed[0], dtype=np.int64).tolist(), fixed[1]):
-                w, i = divmod(v, n)
-                row = {v - n_f_vars: 1} if v >= n_f_vars else linear_row(i, *copy_of(w))
-                row[one] = -int(value)
-                rows.append(row)
-    except _NotIntegral:
-        return None
-
-    try:
-        expressions, hard = eliminate(rows, n_cols)
-    except CoefficientsTooLarge:
-        return None
-    U, free = substitution(expressions, n_cols)
-    # what is left: relations among free columns without unit coefficients
-    if hard:
-        free_pos = {int(c): i for i, c in enumerate(free)}
-        Hd = np.zeros((len(hard), len(free)), dtype=np.int64)
-        for i, row in enumerate(hard):
-            for c, v in row.items():
-                Hd[i, free_pos[c]] = v
+                column[(int(p), j)] = len(column)
         try:
-            Y = _integer_kernel(Hd)
+            for w, i in components:
+                p, A, _ = copy_of(w)
+                j = np.flatnonzero(A[i])
+                if j.size != 1:
+                    raise _NotIntegral  # a component mixed with others across the cut
+                column.setdefault((p, int(j[0])), len(column))
         except _NotIntegral:
             return None
-    else:
-        Y = np.eye(len(free), dtype=np.int64)
+        n_cols = n * k_cut + len(column)
 
-    # the rounded variables: translations, every cut copy of the integer vertices, then
-    # the integer components
-    variables = [n_f_vars + np.arange(k_cut * n)]
-    copy_rows = []
-    integer_set = {int(p) for p in integer_vertices}
-    integer_copies = np.flatnonzero(np.isin(to_original, integer_vertices))
-    for w in integer_copies:
-        p, A, T = copy_of(w)
-        for i in range(n):
+        def linear_row(i, p, A, T, sign=1):
+            """{column: coefficient} of sign * function i of a copy (A, T) of vertex p."""
+            row = {}
+            for e, Te in T.items():
+                for j in range(n):
+                    if Te[i, j]:
+                        row[e * n + j] = row.get(e * n + j, 0) + sign * int(Te[i, j])
+            for j in range(n):
+                if A[i, j]:
+                    if (p, j) not in column:
+                        raise _NotIntegral  # a rounded value tied to a real one
+                    c = n * k_cut + column[(p, j)]
+                    row[c] = row.get(c, 0) + sign * int(A[i, j])
+            return row
+
+        def loop_rows(p, H, M):
+            """The rows H f(root of p) + sum_e M[e] tau_e = 0 that constrain the integers."""
+            real = np.array([(p, j) not in column for j in range(n)])
+            touching = np.flatnonzero(np.any(H[:, real] != 0, axis=1)) if real.any() else np.zeros(0, dtype=np.int64)
+            if touching.size:
+                if np.linalg.matrix_rank(H[np.ix_(touching, np.flatnonzero(real))].astype(float)) < touching.size:
+                    raise _NotIntegral  # the real values cannot absorb these rows
+            Hi = H * ~real[None, :]  # the real values absorb the touching rows
+            found = ({c: v for c, v in linear_row(i, p, Hi, M).items() if v} for i in np.setdiff1d(np.arange(n), touching))
+            return [row for row in found if row]
+
+        rows = []
+        try:
+            for index, (p, H, M) in enumerate(relations):
+                if any((p, j) in column for j in range(n)):
+                    rows += loop_rows(p, H, M)
+                    continue
+                kept = self._translation_rows.get(index)
+                if kept is None:
+                    kept = self._translation_rows[index] = loop_rows(p, H, M)
+                rows += [dict(row) for row in kept]  # the elimination changes its rows
+            for w in gauge:
+                rows += loop_rows(*copy_of(w))
+            for wa, wb, i in equalities:
+                row = linear_row(i, *copy_of(wa))
+                for c, v in linear_row(i, *copy_of(wb), sign=-1).items():
+                    row[c] = row.get(c, 0) + v
+                row = {c: v for c, v in row.items() if v}
+                if row:
+                    rows.append(row)
+            if fixed is not None and len(fixed[0]):
+                one, n_cols = n_cols, n_cols + 1  # a column that is 1: the fixed values
+                for v, value in zip(np.asarray(fixed[0], dtype=np.int64).tolist(), fixed[1]):
+                    w, i = divmod(v, n)
+                    row = {v - n_f_vars: 1} if v >= n_f_vars else linear_row(i, *copy_of(w))
+                    row[one] = -int(value)
+                    rows.append(row)
+        except _NotIntegral:
+            return None
+
+        try:
+            expressions, hard = eliminate(rows, n_cols)
+        except CoefficientsTooLarge:
+            return None
+        U, free = substitution(expressions, n_cols)
+        # what is left: relations among free columns without unit coefficients
+        if hard:
+            free_pos = {int(c): i for i, c in enumerate(free)}
+            Hd = np.zeros((len(hard), len(free)), dtype=np.int64)
+            for i, row in enumerate(hard):
+                for c, v in row.items():
+                    Hd[i, free_pos[c]] = v
+            try:
+                Y = _integer_kernel(Hd)
+            except _NotIntegral:
+                return None
+        else:
+            Y = np.eye(len(free), dtype=np.int64)
+
+        # the rounded variables: translations, every cut copy of the integer vertices, then
+        # the integer components
+        variables = [n_f_vars + np.arange(k_cut * n)]
+        copy_rows = []
+        integer_set = {int(p) for p in integer_vertices}
+        integer_copies = np.flatnonzero(np.isin(to_original, integer_vertices))
+        for w in integer_copies:
+            p, A, T = copy_of(w)
+            for i in range(n):
+                copy_rows.append(linear_row(i, p, A, T))
+            variables.append(w * n + np.arange(n))
+        for w, i in sorted({(int(w), int(i)) for w, i in components}):
+            p, A, T = copy_of(w)
+            if p in integer_set:
+                continue
             copy_rows.append(linear_row(i, p, A, T))
-        variables.append(w * n + np.arange(n))
-    for w, i in sorted({(int(w), int(i)) for w, i in components}):
-        p, A, T = copy_of(w)
-        if p in integer_set:
-            continue
-        copy_rows.append(linear_row(i, p, A, T))
-        variables.append(np.array([w * n + i]))
-    if fixed is not None and len(fixed[0]):
-        copy_rows.append({n_cols - 1: 1})
-        variables.append(np.array([-1]))
-    Z = sp.vstack([sp.eye(k_cut * n, n_cols, dtype=np.int64, format="csr"),
-                   sparse_rows(copy_rows, n_cols)], format="csr")
-    basis = np.asarray((Z @ U) @ Y, dtype=np.int64)
-    lattice = SeamLattice(np.concatenate(variables), basis)
-    if fixed is None or not len(fixed[0]):
-        return lattice
-    try:
-        lattice.fix(-1, 1)
-    except ValueError:
-        return None  # the fixed values contradict each other
-    kept = SeamLattice(lattice.variables[:-1], lattice.basis[:-1])
-    kept.offset = lattice.offset[:-1]
-    return kept
+            variables.append(np.array([w * n + i]))
+        if fixed is not None and len(fixed[0]):
+            copy_rows.append({n_cols - 1: 1})
+            variables.append(np.array([-1]))
+        Z = sp.vstack([sp.eye(k_cut * n, n_cols, dtype=np.int64, format="csr"),
+                       sparse_rows(copy_rows, n_cols)], format="csr")
+        basis = np.asarray((Z @ U) @ Y, dtype=np.int64)
+        lattice = SeamLattice(np.concatenate(variables), basis)
+        if fixed is None or not len(fixed[0]):
+            return lattice
+        try:
+            lattice.fix(-1, 1)
+        except ValueError:
+            return None  # the fixed values contradict each other
+        kept = SeamLattice(lattice.variables[:-1], lattice.basis[:-1])
+        kept.offset = lattice.offset[:-1]
+        return kept
 
 
 def seam_basis(conditions):

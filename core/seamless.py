@@ -35,7 +35,7 @@ from .errors import FieldError, SettingsError, UnsupportedError
 from .injectivity import FittingEnergy, MapGeometry, branch_vertices, face_gradients, not_injective, untangle
 from .integer_rounding import SeamSystem, rerounding_choices, round_to_integers, rounding_stages, solve_for
 from .linear_solvers import regularizer
-from .seam_lattice import SeamConditions, seam_basis, seam_lattice
+from .seam_lattice import SeamConditions, SeamLatticeBuilder, seam_basis
 from .matching import principal_matching
 from .trimesh import position_hash
 
@@ -330,6 +330,7 @@ class SeamlessIntegrator:
         on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
 
         self.boundary_vars, self.on_grid = boundary_vars, on_grid
+        self._lattices = None  # the SeamLatticeBuilder, once a lattice is asked for
 
         def solved():
             system = SeamSystem(A_full, base_C, b_full, basis)
@@ -374,9 +375,11 @@ class SeamlessIntegrator:
     def _lattice_for(self, integer_vertices, fixed=None):
         """SeamLattice (or None) with the values at these original vertices integral (and
         ``fixed``, (variables, values), as given)."""
-        n = self.n
-        return seam_lattice(self.conditions, integer_vertices, self.gauge,
-                            np.c_[self.boundary_vars // n, self.boundary_vars % n], self.boundary, fixed)
+        if self._lattices is None:
+            n = self.n
+            self._lattices = SeamLatticeBuilder(self.conditions, self.gauge,
+                                                np.c_[self.boundary_vars // n, self.boundary_vars % n], self.boundary)
+        return self._lattices.build(integer_vertices, fixed)
 
     def _release(self, variable):
         """For the rounding: leave the singular vertex of ``variable`` off the grid (see
