@@ -4,7 +4,7 @@
 #   make demo-core  the same steps with the core alone, on a shared mesh, writing files
 #   make test       every test: the core on Python 3.11 (numpy 1.26, as in Blender 4.5) and 3.13
 #                   (numpy 2), then the extension inside Blender 4.5 LTS and Blender 5.3
-#   make extension  the extension zips, one per platform, into dist/
+#   make extension  the extension zips, one per Blender Python and platform, into dist/
 #   make bench      the benchmarks of the core
 #   make bench-remesh  quad remeshers side by side (this project, QuadriFlow, Instant Meshes)
 
@@ -61,7 +61,7 @@ extension: dist/.built
 
 demo: dist/.built $(BLENDER45)/ready
 	$(BLENDER45)/bin/python scripts/headless_pipeline.py -- \
-		--install "$$(ls dist/*linux_x64.zip | tail -n 1)" --output out/pipeline
+		--install "$$(ls dist/*-py311-linux_x64.zip | tail -n 1)" --output out/pipeline
 
 demo-core: $(VENV311)/ready
 	$(VENV311)/bin/python scripts/demo_core.py

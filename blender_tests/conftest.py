@@ -1,9 +1,9 @@
 """Blender session for the extension tests: a throwaway user folder, the built zip
 installed through Blender's own extension installer, and a clean exit.
 
-The zip is dist/*linux_x64.zip (or DIRECTIONAL_EXTENSION_ZIP). The virtual
-environment running these tests has bpy and pytest only, no scipy or xatlas, so
-the wheels bundled in the zip are what runs.
+The zip is the running Python's dist/*-py3XX-linux_x64.zip (or
+DIRECTIONAL_EXTENSION_ZIP). The virtual environment running these tests has bpy and
+pytest only, no scipy or xatlas, so the wheels bundled in the zip are what runs.
 """
 
 import glob
@@ -29,7 +29,8 @@ def _zip_path():
     path = os.environ.get("DIRECTIONAL_EXTENSION_ZIP")
     if path:
         return path
-    found = sorted(glob.glob(os.path.join(ROOT, "dist", "*linux_x64.zip")))
+    python = f"py{sys.version_info.major}{sys.version_info.minor}"
+    found = sorted(glob.glob(os.path.join(ROOT, "dist", f"*-{python}-linux_x64.zip")))
     if not found:
         raise RuntimeError("No extension zip in dist/: run 'make extension' first.")
     return found[-1]

@@ -64,6 +64,17 @@ def test_bundled_wheels_are_what_runs(core):
     assert core.__name__ == MODULE + ".core"
 
 
+def test_a_package_with_wheels_for_another_python_says_so_at_register(extension, tmp_path):
+    """The wheels a package bundles are checked against the running Python before anything
+    registers (simulated: a wheel folder of the other Python's scipy)."""
+    check = extension.directional_addon.wheel_mismatch
+    assert check() is None  # the installed package is this Python's
+    (tmp_path / "scipy-1.17.1-cp313-cp313-manylinux_2_28_x86_64.whl").write_bytes(b"")
+    assert check(str(tmp_path), (3, 13)) is None
+    message = check(str(tmp_path), (3, 11))
+    assert "Python 3.13" in message and "runs Python 3.11" in message and "-py311-" in message
+
+
 def test_operators_are_registered_and_documented():
     for name in OPERATORS:
         op = getattr(bpy.ops.directional, name)

@@ -7,7 +7,7 @@ Inside Blender (the extension installed and enabled):
 With Blender as a Python module (``pip install bpy``), the script installs the built
 extension zip into a throwaway Blender user folder first:
 
-    python scripts/headless_pipeline.py -- --install dist/directional_fields-0.1.0-linux_x64.zip
+    python scripts/headless_pipeline.py -- --install dist/directional_fields-0.1.0-py311-linux_x64.zip
 
 Steps: design a field (aligned to sharp edges and boundaries), mark its
 singularities, draw glyphs, trace streamlines, colour by curl, integrate a seamless UV
