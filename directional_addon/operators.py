@@ -5,7 +5,6 @@ writes new data (result objects, attributes, colour layers); errors from the cor
 from the mesh become an error report and the operator cancels with nothing created.
 """
 
-import math
 import os
 import time
 from types import SimpleNamespace
