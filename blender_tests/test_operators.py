@@ -510,6 +510,22 @@ def test_quad_remesh_result_is_selected_and_looks_like_its_source():
     assert len([o for o in bpy.data.objects if o.get("directional_kind") == "quad_remesh"]) == 1
 
 
+def test_quad_remesh_of_an_object_in_an_excluded_collection_still_makes_its_result():
+    """A source in a collection the view layer excludes: its result cannot be selected
+    there, and is made without it (selecting it raised Blender's 'not in View Layer')."""
+    hidden = bpy.data.collections.new("Hidden")
+    bpy.context.scene.collection.children.link(hidden)
+    bpy.ops.mesh.primitive_uv_sphere_add()
+    ob = bpy.context.active_object
+    for collection in list(ob.users_collection):
+        collection.objects.unlink(ob)
+    hidden.objects.link(ob)
+    bpy.context.view_layer.layer_collection.children["Hidden"].exclude = True
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=300) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    assert list(quads.users_collection) == [hidden]
+
+
 def test_a_quad_dominant_result_is_written_polygon_for_polygon(extension, core):
     """The rocker arm at 500 faces comes out quad-dominant: its polygons of every size are
     written as the core made them, in bulk."""

@@ -64,10 +64,14 @@ def link_result(context, source, kind, data, name, helper=True):
 
 def make_active(context, ob, source):
     """Select ``ob`` alone (instead of ``source``) and make it the active object, as
-    Blender does with an object an operator adds."""
+    Blender does with an object an operator adds (where the view layer shows it: not in
+    an excluded collection)."""
+    try:
+        ob.select_set(True)
+    except RuntimeError:  # "not in View Layer": nothing to select it in
+        return
     if source.select_get():
         source.select_set(False)
-    ob.select_set(True)
     context.view_layer.objects.active = ob
 
 
