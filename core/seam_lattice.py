@@ -10,7 +10,7 @@ fits the real conditions is reachable: around a +1/4 singularity of a cross fiel
 one parity, and a cone whose value is implied by the others can come out half-integral
 (spherers, rocker arm). Rounding one variable at a time cannot see that.
 
-:func:`seam_lattice` writes the integer solutions of the seam conditions as an affine
+:class:`SeamLatticeBuilder` writes the integer solutions of the seam conditions as an affine
 lattice ``z = offset + basis @ y`` over the rounded variables (y integer), by exact
 integer elimination on the cut graph. :class:`SeamLattice` then tells, for any of those
 variables, which integers it may still take (``offset_k + g Z``, g the gcd of its basis
@@ -89,14 +89,15 @@ class SeamLattice:
     """Affine lattice ``z = offset + basis @ y`` (y integer) of integer variables.
 
     variables : (K,) int64 ids of the variables in the solver's numbering.
-    offset : (K,) int64; basis : (K, r) int64.
+    offset : (K,) int64 (zeros if not given); basis : (K, r) int64.
     """
 
-    def __init__(self, variables, basis):
+    def __init__(self, variables, basis, offset=None):
         self.variables = np.asarray(variables, dtype=np.int64)
         self._row = {int(v): k for k, v in enumerate(self.variables)}
         self.basis = np.array(basis, dtype=np.int64)
-        self.offset = np.zeros(len(self.variables), dtype=np.int64)
+        self.offset = (np.zeros(len(self.variables), dtype=np.int64) if offset is None
+                       else np.array(offset, dtype=np.int64))
         self._spent = 0  # columns of ``basis`` zeroed by fix, not yet dropped
 
     @property
@@ -253,14 +254,18 @@ def _integer_kernel(H):
     return W[:, alive]
 
 
-def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, equalities=None, fixed=None):
-    """Lattice of the integer translations (and values at ``integer_vertices``).
+class SeamLatticeBuilder:
+    """The lattice of the integer translations (and values at chosen vertices) of one
+    integration, built for any vertices rounded and values fixed (:meth:`build`).
+
+    The rounding builds the lattice again every time it leaves a vertex off the grid;
+    what does not depend on the vertices rounded is found once: the copies of every
+    vertex and the loops around them, and the rows the loops give at vertices that are
+    not rounded (they tie translations only, whose columns come first in every build).
 
     Parameters
     ----------
     conditions : SeamConditions
-    integer_vertices : (s,) int64
-        Original vertices whose values are rounded too.
     gauge : (c,) int64
         Cut vertices held at 0.
     integer_components : (t, 2) int64, optional
@@ -269,28 +274,6 @@ def seam_lattice(conditions, integer_vertices, gauge, integer_components=None, e
     equalities : (q, 3) int64, optional
         Rows ``(wa, wb, i)``: function i takes one value at cut vertices wa and wb. Both
         must be rounded (in ``integer_components``).
-    fixed : ((k,) int64, (k,) float64), optional
-        Variables of the lattice and their (admissible, integer) values: the lattice is
-        built restricted to them, as :meth:`SeamLattice.fix` would leave it, but in one
-        elimination with the seam conditions.
-
-    Returns
-    -------
-    SeamLattice over the translation variables, the variables of every cut copy of the
-    integer vertices and the integer components, or None when it cannot be built (a
-    reduction whose shifts are not integer unimodular matrices, a component mixed with
-    others across the cut, or coefficients too large), where rounding goes on without it.
-    """
-    return SeamLatticeBuilder(conditions, gauge, integer_components, equalities).build(integer_vertices, fixed)
-
-
-class SeamLatticeBuilder:
-    """:func:`seam_lattice` of one integration for any integer vertices and fixed values.
-
-    The rounding builds the lattice again every time it leaves a vertex off the grid;
-    what does not depend on the vertices rounded is found once: the copies of every
-    vertex and the loops around them, and the rows the loops give at vertices that are
-    not rounded (they tie translations only, whose columns come first in every build).
     """
 
     def __init__(self, conditions, gauge, integer_components=None, equalities=None):
@@ -303,8 +286,25 @@ class SeamLatticeBuilder:
         self._translation_rows = {}  # relation -> its rows where its vertex is not rounded
 
     def build(self, integer_vertices, fixed=None):
-        """SeamLattice (or None) with the values at ``integer_vertices`` rounded and
-        ``fixed`` as given (see :func:`seam_lattice`)."""
+        """The lattice with the values at ``integer_vertices`` rounded too.
+
+        Parameters
+        ----------
+        integer_vertices : (s,) int64
+            Original vertices whose values are rounded too.
+        fixed : ((k,) int64, (k,) float64), optional
+            Variables of the lattice and their (admissible, integer) values: the lattice
+            is built restricted to them, as :meth:`SeamLattice.fix` would leave it, but
+            in one elimination with the seam conditions.
+
+        Returns
+        -------
+        SeamLattice over the translation variables, the variables of every cut copy of
+        the integer vertices and the integer components, or None when it cannot be built
+        (a reduction whose shifts are not integer unimodular matrices, a component mixed
+        with others across the cut, or coefficients too large), where rounding goes on
+        without it.
+        """
         if self._found is None:
             return None
         conditions = self.conditions
@@ -438,9 +438,7 @@ class SeamLatticeBuilder:
             lattice.fix(-1, 1)
         except ValueError:
             return None  # the fixed values contradict each other
-        kept = SeamLattice(lattice.variables[:-1], lattice.basis[:-1])
-        kept.offset = lattice.offset[:-1]
-        return kept
+        return SeamLattice(lattice.variables[:-1], lattice.basis[:-1], lattice.offset[:-1])
 
 
 def seam_basis(conditions):
