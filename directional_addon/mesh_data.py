@@ -73,7 +73,7 @@ def stretch(obj):
     part R S (R a rotation), so that the mesh's shape in the world is that of S @ v.
     A multiple of the identity when the object is scaled the same along every axis."""
     linear = np.array(obj.matrix_world.to_3x3(), dtype=np.float64)
-    u, sigma, vt = np.linalg.svd(linear)
+    _, sigma, vt = np.linalg.svd(linear)
     return vt.T @ np.diag(sigma) @ vt
 
 

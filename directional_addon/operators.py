@@ -609,7 +609,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         data = results.new_mesh(ob.name + ".quads", np.linalg.solve(stretch, result.V.T).T, result.faces)
         results.match_look(ob.data, data)
         out = results.link_result(context, ob, "quad_remesh", data, ob.name + ".quads", helper=False)
-        results.make_active(context, out, ob)
+        results.make_active(context, out)
         if self.hide_original:
             ob.hide_set(True)
         valence = np.bincount(np.concatenate(result.faces), minlength=len(result.V)) if result.faces else np.zeros(0)
@@ -785,10 +785,7 @@ class DIRECTIONAL_OT_import_off(ImportHelper, bpy.types.Operator):
         if field is not None:
             mesh_data.store_field(ob.data, field[1], np.arange(len(read.faces)), "imported")
         context.collection.objects.link(ob)
-        for other in context.selected_objects:
-            other.select_set(False)
-        ob.select_set(True)
-        context.view_layer.objects.active = ob
+        results.make_active(context, ob)
         self.report({'INFO'}, f"Imported {len(read.V)} vertices and {len(read.faces)} faces"
                               + (f", with a {field[0]}-field." if field else "."))
         return {'FINISHED'}

@@ -62,16 +62,16 @@ def link_result(context, source, kind, data, name, helper=True):
     return ob
 
 
-def make_active(context, ob, source):
-    """Select ``ob`` alone (instead of ``source``) and make it the active object, as
-    Blender does with an object an operator adds (where the view layer shows it: not in
-    an excluded collection)."""
+def make_active(context, ob):
+    """Select ``ob`` alone and make it the active object, as Blender does with an object
+    an operator adds (where the view layer shows it: not in an excluded collection)."""
     try:
         ob.select_set(True)
     except RuntimeError:  # "not in View Layer": nothing to select it in
         return
-    if source.select_get():
-        source.select_set(False)
+    for other in context.selected_objects:
+        if other != ob:
+            other.select_set(False)
     context.view_layer.objects.active = ob
 
 
