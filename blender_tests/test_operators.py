@@ -429,6 +429,39 @@ def test_quad_remesh_makes_a_new_quad_object(core):
     assert len(_results(ob, "quad_remesh")) == 1
 
 
+def _scan_like_sphere():
+    """A UV sphere as a scan might come: a fin on one edge (non-manifold), 40 faces turned
+    inside out, a duplicate face, a floating speck and loose vertices."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    sphere = bpy.context.active_object
+    V, T, _ = arrays(sphere)
+    bpy.data.objects.remove(sphere)
+    T = T.copy()
+    T[::13][:40] = T[::13][:40, ::-1]
+    n = len(V)
+    extra_V = [(V[T[100, 0]] + V[T[100, 1]]) / 2 + [0.0, 0.0, 0.3], [5, 5, 5], [5.01, 5, 5], [5, 5.01, 5]]
+    extra_V += [[-3.0, -3.0, i] for i in range(5)]
+    faces = list(T) + [T[7][[1, 2, 0]]] + [[T[100, 0], T[100, 1], n], [n + 1, n + 2, n + 3]]
+    return mesh_object("scan", np.concatenate([V, extra_V]), faces)
+
+
+def test_quad_remesh_repairs_a_scan_when_asked_and_says_so_when_not(core):
+    ob = _scan_like_sphere()
+    before, n = geometry_snapshot(ob), _count_objects()
+    with pytest.raises(RuntimeError, match="more than two faces.*turn on Repair Mesh"):
+        run(bpy.ops.directional.quad_remesh, ob, target_faces=400)
+    assert _count_objects() == n and geometry_snapshot(ob) == before
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=400, repair_mesh=True) == {'FINISHED'}
+    assert geometry_snapshot(ob) == before
+    (quads,) = _results(ob, "quad_remesh")
+    V, T, _ = arrays(quads)
+    out = core.TriMesh(V, T)  # a manifold, consistently oriented: the speck and the fin are gone
+    assert out.n_components == 1 and out.euler_characteristic == 2 and not out.boundary_loops
+    normals_out = np.einsum("ij,ij->i", out.face_normals, out.barycenters - V.mean(axis=0))
+    assert np.mean(normals_out > 0) > 0.99  # facing outward, though 40 input faces were not
+    assert 200 < len(quads.data.polygons) < 800
+
+
 def _quad_edges(ob):
     """(e, 2, 3) float64 the end points of a result's polygon edges, in object space."""
     me = ob.data

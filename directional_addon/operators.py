@@ -578,10 +578,18 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         stretch = mesh_data.stretch(ob)
         if np.abs(stretch - stretch[0, 0] * np.eye(3)).max() <= 1e-6 * stretch[0, 0]:
             stretch = np.eye(3)
-        mesh = mesh_data.core_mesh(core, V @ stretch.T, F, poly)
+        repair = None
+        if self.repair_mesh:
+            repair = core.repair_mesh(V @ stretch.T, F)
+            mesh, vertex_origin = repair.mesh, repair.vertex_origin
+        else:
+            try:
+                mesh, vertex_origin = mesh_data.core_mesh(core, V @ stretch.T, F, poly), np.arange(len(V))
+            except core.MeshError as error:
+                raise type(error)(f"{error} Or turn on Repair Mesh to have it done for this remesh.") from None
         features = None
         if self.use_sharp and len(sharp):
-            features = mesh_data.match_edges(sharp, mesh.EV, len(mesh.V)) >= 0
+            features = mesh_data.match_edges(sharp, vertex_origin[mesh.EV], len(V)) >= 0
         guide_faces = guide_directions = None
         if self.align_strokes:
             strokes = [line @ stretch.T for line in guide_strokes(context, ob, self.guide_object)]
@@ -600,9 +608,9 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         def work(progress):
             return core.quad_remesh(mesh, target, progress=progress, **options)
 
-        return work, lambda context, result: self.write(context, result, start, stretch)
+        return work, lambda context, result: self.write(context, result, start, stretch, repair)
 
-    def write(self, context, result, start, stretch):
+    def write(self, context, result, start, stretch, repair):
         ob = context.active_object
         results.remove_previous(ob, "quad_remesh")
         degrees = np.array([len(f) for f in result.faces])
@@ -616,9 +624,10 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         irregular = int(np.sum((valence > 0) & (valence != 4)))
         seconds = time.perf_counter() - start
         out["directional_quads"] = float(np.mean(degrees == 4)) if len(degrees) else 0.0
+        repaired = f" {repair.message}" if repair is not None and repair.changes else ""
         self.report({'INFO'} if result.pure_quad else {'WARNING'},
                     f"{result.message} {result.singularities} singularities, {irregular} irregular vertices, "
-                    f"{seconds:.1f} s.")
+                    f"{seconds:.1f} s.{repaired}")
         return {'FINISHED'}
 
 

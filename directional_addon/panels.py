@@ -136,6 +136,7 @@ class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):
         layout.prop(settings, "remesh_adaptive")
         col = layout.column(heading="Object")
         col.prop(settings, "remesh_use_modifiers")
+        col.prop(settings, "remesh_repair_mesh")
         col.prop(settings, "remesh_hide_original")
         op = layout.operator("directional.quad_remesh", icon='MOD_REMESH')
         for name in REMESH_SETTINGS:

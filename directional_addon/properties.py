@@ -90,6 +90,12 @@ REMESH_PROPERTIES = dict(
                                default=True),
     hide_original=BoolProperty(name="Hide Original", description="Hide the original object afterwards",
                                default=False),
+    repair_mesh=BoolProperty(name="Repair Mesh",
+                             description="Remesh scans and broken exports: first remove faces that make edges "
+                                         "non-manifold, degenerate and duplicate faces, tiny floating parts and loose "
+                                         "vertices, make the normals consistent and pull apart surfaces that touch "
+                                         "at a point (holes stay open; the original is not changed)",
+                             default=False),
     curvature_weight=FloatProperty(name="Follow Curvature",
                                    description="How much the quads turn to follow the surface's principal curvature "
                                                "directions (0: not at all)", default=0.0, min=0.0, max=100.0),
