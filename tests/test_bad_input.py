@@ -141,3 +141,45 @@ def test_mesh_errors_name_their_faces_and_can_name_them_otherwise():
     assert error.value.faces == [1, 2] and str(error.value).startswith("Faces 1, 2 have zero area")
     renamed = error.value.with_faces([7])
     assert type(renamed) is core.DegenerateFaceError and str(renamed).startswith("Faces 7 have zero area")
+
+
+def _polygon_file(tmp_path, corners, polygons):
+    lines = ["OFF", f"{len(corners)} {len(polygons)} 0"] + [" ".join(map(str, c)) for c in corners]
+    lines += [" ".join(map(str, [len(p)] + list(p))) for p in polygons]
+    return _written(tmp_path, "p.off", "\n".join(lines) + "\n")
+
+
+def _facing(pm):
+    """Independent check: every triangle faces its polygon's way (Newell normal) and none
+    is flat."""
+    normals = np.zeros((len(pm.faces), 3))
+    for k, f in enumerate(pm.faces):
+        P = pm.V[f]
+        normals[k] = np.cross(P, np.roll(P, -1, axis=0)).sum(axis=0)
+    T = pm.V[pm.F]
+    cross = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    return np.all(np.einsum("ij,ij->i", cross, normals[pm.triangle_to_face]) > 1e-9)
+
+
+def test_concave_polygons_and_corners_in_a_line_are_split_into_triangles_that_face_their_way(tmp_path):
+    # an L (concave at (1, 1): a fan from its first corner, (2, 1), flips) beside a
+    # rectangle whose bottom edge has a corner in the middle (a fan from the first corner,
+    # (3, 0), makes a flat triangle)
+    corners = [[0, 0, 0], [2, 0, 0], [2, 1, 0], [1, 1, 0], [1, 2, 0], [0, 2, 0],
+               [3, 0, 0], [4, 0, 0], [5, 0, 0], [5, 1, 0], [3, 1, 0]]
+    pm = core.read_mesh(_polygon_file(tmp_path, corners, [[2, 3, 4, 5, 0, 1], [6, 7, 8, 9, 10]]))
+    assert _facing(pm)
+    assert np.bincount(pm.triangle_to_face).tolist() == [4, 3]
+    mesh = core.TriMesh(pm.V, pm.F)  # no zero-area triangle is left
+    assert np.isclose(mesh.face_areas.sum(), 3.0 + 2.0)
+
+
+def test_a_polygon_that_cannot_be_split_is_named_with_its_line(tmp_path):
+    corners = [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 1], [0, 1, 1]]
+    # polygon 1 has all its corners on one line; polygon 2 is a bow tie
+    path = _polygon_file(tmp_path, corners, [[0, 1, 5, 4], [0, 1, 2, 3], [0, 5, 1, 4]])
+    with pytest.raises(core.FileFormatError, match=r"line 12: polygon 1 \(4 corners\) cannot be split"):
+        core.read_mesh(path)
+    path = _polygon_file(tmp_path, corners, [[0, 1, 5, 4], [0, 5, 1, 4]])
+    with pytest.raises(core.FileFormatError, match=r"line 12: polygon 1 .* crosses itself"):
+        core.read_mesh(path)
