@@ -29,7 +29,7 @@ Example: the torus' integer isolines as a quad mesh
 (True, 0)
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from functools import cmp_to_key
 
@@ -40,6 +40,7 @@ from scipy.sparse.csgraph import connected_components
 from .errors import FieldError
 from .injectivity import angle_sums
 from .isoline_exact import FLOAT_FILTER, along, angle_cmp, cross, crossing, exact_values
+from .validity import surface_problems
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +54,9 @@ class IsolineMesh:
     vertex_face : (nV,) int64        input triangle each output vertex lies in (or on).
     vertex_barycentric : (nV, 3) float64 its barycentric coordinates there.
     n_open_regions : int             regions that did not close into a single polygon.
+    problems : list of str           how the polygons fail to be a valid surface of the
+                                     input's shape (see :func:`surface_problems`), and
+                                     open regions; empty when ``valid``.
     """
 
     V: np.ndarray
@@ -60,6 +64,12 @@ class IsolineMesh:
     vertex_face: np.ndarray
     vertex_barycentric: np.ndarray
     n_open_regions: int
+    problems: list = field(default_factory=list)
+
+    @property
+    def valid(self):
+        """Whether the polygons are a valid surface of the input's shape, every region closed."""
+        return not self.problems
 
     @property
     def face_degrees(self):
@@ -589,10 +599,9 @@ def _assemble(cells, points, mesh, corners):
     face, bary = point_face[used], point_bary[used]
     V = np.einsum("ik,ikj->ij", bary, mesh.V[mesh.F[face]])
     sizes = np.cumsum([len(f) for f in faces])[:-1]
-    return IsolineMesh(
-        V=V,
-        faces=np.split(inverse.ravel().astype(np.int64), sizes) if faces else [],
-        vertex_face=face,
-        vertex_barycentric=bary,
-        n_open_regions=open_regions,
-    )
+    polygons = np.split(inverse.ravel().astype(np.int64), sizes) if faces else []
+    problems = surface_problems(mesh, V, polygons, vertex_face=face)
+    if open_regions:
+        problems.append(f"{open_regions} regions between isolines did not close into one polygon")
+    return IsolineMesh(V=V, faces=polygons, vertex_face=face, vertex_barycentric=bary, n_open_regions=open_regions,
+                       problems=problems)

@@ -21,17 +21,16 @@ import numpy as np
 from .alignment import sharp_edges
 from .cone_splitting import split_cones
 from .decimation import decimate
-from .errors import DegenerateFaceError, DirectionalError, FieldError, MeshError, SettingsError
+from .errors import DirectionalError, FieldError, MeshError, SettingsError
 from .field_design import MAX_TURN, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
-from .mesh_io import PolygonMesh
 from .quad_density import quad_density
 from .robust_integration import robust_seamless_integration
+from .validity import surface_problems
 from .surface_search import closest_faces_and_points, closest_on_edges, closest_points
 from .tangent_bundle import FaceTangentBundle
-from .trimesh import TriMesh
 from .vertex_placement import VertexPlacement, place_vertices
 
 
@@ -77,9 +76,10 @@ class QuadRemesh:
         Whether every singularity landed on a grid point, every face is a quad and the
         result is ``valid``.
     valid : bool
-        Whether the polygons make a manifold surface of the input's topology: as many
-        connected parts, the same Euler characteristic and as many boundary loops
-        (``message`` says how they differ otherwise).
+        Whether the polygons make a manifold, oriented surface of the input's shape: for
+        every part of the input one part of the same Euler characteristic and boundary
+        loops, no vertex far off the input (see :func:`surface_problems`; ``message``
+        says how they differ otherwise).
     message : str
         What happened, for the user.
     singularities : int
@@ -347,31 +347,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if integration.flipped:
         message += f" The parameterization folds over {integration.flipped} triangles."
     message += unsimplified
-    problems = _topology_problems(mesh, V, polygons.faces)
+    problems = surface_problems(mesh, V, polygons.faces)
     if problems:
         message += " The result is not a valid surface of the input's shape: " + "; ".join(problems) + "."
     return QuadRemesh(V, polygons.faces, pure_quad and not problems, not problems, message,
                       int(len(field.sing_indices)), times)
-
-
-def _topology_problems(mesh, V, faces):
-    """How the polygons (V (n, 3), faces) differ from the input's topology, in words for
-    the user: [] when they make a manifold surface of as many parts, the same Euler
-    characteristic and as many boundary loops."""
-    if not len(faces):
-        return ["it has no faces"]
-    try:
-        result = TriMesh(V, PolygonMesh(V, faces).F)
-    except DegenerateFaceError:  # its advice is for an input mesh
-        return ["some of its polygons are degenerate (a corner twice, or all corners on one line)"]
-    except DirectionalError as error:
-        return [f"it is not a manifold surface ({str(error).split('. ')[0].rstrip('.')})"]
-    problems = []
-    if result.n_components != mesh.n_components:
-        problems.append(f"{result.n_components} connected parts where the input has {mesh.n_components}")
-    if result.euler_characteristic != mesh.euler_characteristic:
-        problems.append(f"Euler characteristic {result.euler_characteristic} where the input's is "
-                        f"{mesh.euler_characteristic}")
-    if len(result.boundary_loops) != len(mesh.boundary_loops):
-        problems.append(f"{len(result.boundary_loops)} boundary loops where the input has {len(mesh.boundary_loops)}")
-    return problems
