@@ -37,7 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .errors import FieldError
+from .errors import FieldError, _examples
 from .injectivity import angle_sums
 from .isoline_exact import FLOAT_FILTER, along, angle_cmp, cross, crossing, exact_values
 from .validity import surface_problems
@@ -100,13 +100,17 @@ def line_families(reduction):
     return np.array(rows, dtype=np.int64)
 
 
-def mesh_isolines(integration, mesh):
+def mesh_isolines(integration, mesh, keep_high_cones=False):
     """Polygon mesh of the integer isolines of a fully seamless integration.
 
     Parameters
     ----------
     integration : SeamlessIntegration (integral)
     mesh : TriMesh, the integrated (uncut) mesh.
+    keep_high_cones : bool
+        Mesh cones of an index too high for a polygon mesh (+2/4 and above for N = 4,
+        +4/6 and above for N = 6: fewer than three polygons would meet there) as they
+        come, as triangles, doublets and folded polygons, instead of refusing them.
 
     Returns
     -------
@@ -115,8 +119,9 @@ def mesh_isolines(integration, mesh):
     Raises
     ------
     FieldError
-        For an integration not rounded to integers, or with fewer than two families of
-        isolines (an N = 1 field): their isolines bound no polygons.
+        For an integration not rounded to integers, with fewer than two families of
+        isolines (an N = 1 field): their isolines bound no polygons; or with cones of
+        too high an index (see ``keep_high_cones``), which :func:`split_cones` splits.
     """
     if not integration.integral:
         raise FieldError("Meshing needs an integration rounded to integers (integral=True): the isolines of "
@@ -126,6 +131,14 @@ def mesh_isolines(integration, mesh):
         raise FieldError(f"Meshing needs at least two families of isolines; this integration has {len(families)} "
                          f"(an N = {integration.reduction.shape[0]} field): design a field with N = 4 (quads), "
                          "3 or 6 (triangles and hexagons).")
+    N = integration.reduction.shape[0]
+    if not keep_high_cones and N in (4, 6) and integration.cones is not None:
+        high = integration.cone_indices >= N - 2  # a vertex of valence N - k at a cone of index k/N
+        if high.any():
+            raise FieldError(f"{int(high.sum())} cones have an index of +{N - 2}/{N} or more (at vertices "
+                             f"{_examples(integration.cones[high])}): fewer than three polygons can meet there, so "
+                             "they mesh to triangles, doublets or folded polygons. Split them first with "
+                             "core.split_cones (quad_remesh does).")
     numerators, D = exact_values(integration, mesh, resolution=24)
     F = integration.cut.F
     points = _Points(mesh)

@@ -325,7 +325,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
 
     t = time.perf_counter()
     report(0.7, "meshing the isolines")
-    polygons = mesh_isolines(integration, surface)
+    polygons = mesh_isolines(integration, surface, keep_high_cones=True)  # split where they could be
     polygons = replace(polygons, faces=merge_triangle_pairs(polygons.faces))
     V = polygons.V if surface is mesh else _onto_input(mesh, surface, polygons)
     V = place_vertices(mesh, V, polygons.faces, spacing, exact, detected, fit_surface, tuning.placement,

@@ -105,6 +105,8 @@ class SeamlessIntegration:
                                        fold over, or wrap wrongly around a vertex (0 for n = 1).
     unrounded_boundary : int           boundary vertices left off their integer isoline
                                        (boundary_isolines).
+    cones, cone_indices : (c,) int64   the integrated field's singular vertices and their
+                                       index numerators (over N); None where unknown.
     """
 
     cut: object
@@ -119,6 +121,8 @@ class SeamlessIntegration:
     unrounded_singularities: int = 0
     flipped: int = 0
     unrounded_boundary: int = 0
+    cones: np.ndarray = None
+    cone_indices: np.ndarray = None
 
     @property
     def N_functions(self):
@@ -526,7 +530,8 @@ class SeamlessIntegrator:
 
         flipped = int(not_injective(self.gx, self.gy, f[cut.F][:, :, :2], self.winding).sum()) if n >= 2 else 0
         return SeamlessIntegration(cut, self.U, f, self.cut_edges, self.conditions.matching, tau, self.integral, energy,
-                                   solves, off_grid(self.singular_vars), flipped, off_grid(self.boundary_vars))
+                                   solves, off_grid(self.singular_vars), flipped, off_grid(self.boundary_vars),
+                                   np.asarray(self.matched.sing_local_cycles), np.asarray(self.matched.sing_indices))
 
 
 def seamless_integration(field, scale=1.0, integral=True, round_singularities=False, reduction=None,

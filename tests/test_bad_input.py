@@ -134,6 +134,28 @@ def test_meshing_refuses_what_bounds_no_polygons():
         core.mesh_isolines(fractional, mesh)
 
 
+def test_meshing_refuses_cones_too_high_for_polygons_and_says_to_split_them():
+    # four +2/4 cones on bumpy (its indices sum to 2 = 8/4), rounded onto grid points
+    from conftest import load_mesh
+
+    mesh = load_mesh("bumpy.off")
+    bundle = core.FaceTangentBundle(mesh)
+    cones = np.array([10, 300, 700, 1100])
+    field = core.principal_matching(core.index_prescription(bundle, 4, cones, np.full(4, 2)).field)
+    assert sorted(field.sing_indices) == [2, 2, 2, 2]
+    scale = 0.3 / np.sqrt(mesh.face_areas.mean())
+    uv = core.seamless_integration(field, scale=scale, round_singularities=True)
+    with pytest.raises(core.FieldError, match=r"4 cones have an index of \+2/4 or more \(at vertices 10, 300, 700, "
+                                              r"1100\).*core.split_cones"):
+        core.mesh_isolines(uv, mesh)
+    kept = core.mesh_isolines(uv, mesh, keep_high_cones=True)
+    assert np.any(kept.face_degrees != 4)  # what refusing spares the user: not quads there
+    split = core.split_cones(field)
+    assert split.sing_indices.max() == 1
+    quads = core.mesh_isolines(core.seamless_integration(split, scale=scale, round_singularities=True), mesh)
+    assert quads.valid
+
+
 def test_mesh_errors_name_their_faces_and_can_name_them_otherwise():
     V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0], [3, 0, 0.0]])
     with pytest.raises(core.DegenerateFaceError) as error:
