@@ -55,7 +55,7 @@ from .index_prescription import (
 )
 from .isoline_mesh import IsolineMesh, line_families, mesh_isolines
 from .isolines import isoline_polylines
-from .validity import surface_problems
+from .validity import SurfaceCheck, check_surface, surface_problems
 from .mesh_io import PolygonMesh, read_mesh, write_mesh
 from .mesh_repair import MeshRepair, repair_mesh
 from .miq import MixedIntegerField, mixed_integer_field, rosy_smoothness

@@ -76,7 +76,7 @@ class IndexPrescriptionSolver:
         H = bundle.cycles.tocsr()
         w = bundle.connection_weights
         # cotangent weights (vertex bundles) can be <= 0; keep the norm positive definite
-        w = np.maximum(w, 1e-3 * np.abs(w).mean())
+        w = np.maximum(w, 1e-3 * np.abs(w).mean()) if w.size else w
         self._H = H
         self._w_inv = 1.0 / w
         if groups is not None:
@@ -94,25 +94,29 @@ class IndexPrescriptionSolver:
         return comp
 
     def _dependent_rows(self):
-        """One local-or-boundary cycle per component, left out of the system."""
+        """One local-or-boundary cycle per component, and every cycle that crosses no
+        adjacency (the boundary of a lone triangle), left out of the system."""
         tb = self.bundle
         k = tb.n_local_cycles + tb.n_boundary_cycles
         comp = self._row_component[:k]
         valid = np.flatnonzero(comp >= 0)
         last = np.full(self.bundle.mesh.n_components, -1, dtype=np.int64)
         np.maximum.at(last, comp[valid], valid)
-        return np.sort(last[last >= 0])
+        empty = np.flatnonzero(np.diff(self._H.indptr) == 0)
+        return np.union1d(last[last >= 0], empty)
 
     def _factor(self, rows):
         key = rows.tobytes()
         if key not in self._cache:
             Hr = self._H[rows]
             A = (Hr @ sp.diags(self._w_inv) @ Hr.T).tocsc()
-            self._cache[key] = (Hr, factorize(A))
+            self._cache[key] = (Hr, factorize(A) if len(rows) else None)
         return self._cache[key]
 
     def _solve_rows(self, rows, target):
         Hr, lu = self._factor(rows)
+        if lu is None:  # no cycle constrains any rotation
+            return np.zeros(self._H.shape[1])
         y = lu.solve(target[rows])
         return self._w_inv * (Hr.T @ y)
 

@@ -28,9 +28,10 @@ from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
 from .quad_density import quad_density
 from .robust_integration import robust_seamless_integration
-from .validity import surface_problems
+from .validity import check_surface
 from .surface_search import closest_faces_and_points, closest_on_edges, closest_points
 from .tangent_bundle import FaceTangentBundle
+from .trimesh import TriMesh
 from .vertex_placement import VertexPlacement, place_vertices
 
 
@@ -347,8 +348,81 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if integration.flipped:
         message += f" The parameterization folds over {integration.flipped} triangles."
     message += unsimplified
-    problems = surface_problems(mesh, V, polygons.faces)
-    if problems:
-        message += " The result is not a valid surface of the input's shape: " + "; ".join(problems) + "."
-    return QuadRemesh(V, polygons.faces, pure_quad and not problems, not problems, message,
-                      int(len(field.sing_indices)), times)
+    faces = polygons.faces
+    check = check_surface(mesh, V, faces)
+    if len(check.bad_parts) and mesh.n_components > 1 and np.all(check.polygon_part >= 0):
+        # a part too small for quads of this size, or meshed wrongly at it: on its own
+        options = dict(sharp_angle=sharp_angle, align_boundary=align_boundary, curvature_weight=curvature_weight,
+                       adaptive=adaptive, chord_tolerance=chord_tolerance, fit_surface=fit_surface,
+                       injective=injective, relax_field=relax_field, tuning=tuning)
+        V, faces, parts_pure, notes = _remesh_parts_alone(mesh, V, faces, check, spacing, feature_edges, options)
+        all_quads = all(len(f) == 4 for f in faces)
+        if len(check.bad_parts) == mesh.n_components:  # nothing is left of the first remesh
+            pure_quad = parts_pure and all_quads
+            message = (f"{len(faces)} quads." if all_quads else
+                       f"Quad-dominant: {100 * np.mean([len(f) == 4 for f in faces]):.1f}% of {len(faces)} faces "
+                       "are quads.") + unsimplified
+        pure_quad = pure_quad and parts_pure and all_quads
+        message += " " + " ".join(notes)
+        check = check_surface(mesh, V, faces)
+    if check.problems:
+        message += " The result is not a valid surface of the input's shape: " + "; ".join(check.problems) + "."
+    return QuadRemesh(V, faces, pure_quad and check.valid, check.valid, message, int(len(field.sing_indices)), times)
+
+
+def _remesh_parts_alone(mesh, V, faces, check, spacing, feature_edges, options):
+    """Replace the polygons of the input's parts that ``check`` found wanting by a remesh
+    of each part alone, with quads small enough for it (4x more at each of three tries),
+    or by its own triangles where none is valid.
+
+    Returns
+    -------
+    V : (n', 3) float64
+    faces : list of (k,) int64
+    pure : bool
+        Whether every part remeshed alone is pure quads.
+    notes : list of str
+        What was done to each part, for the message.
+    """
+    polygons = [f for f, part in zip(faces, check.polygon_part) if part not in check.bad_parts]
+    pieces, pure, notes = [V], True, []
+    count = len(V)
+    for c in check.bad_parts:
+        faces_c = np.flatnonzero(mesh.face_component == c)
+        used = np.unique(mesh.F[faces_c])
+        index = np.full(mesh.n_vertices, -1, dtype=np.int64)
+        index[used] = np.arange(len(used))
+        part = TriMesh(mesh.V[used], index[mesh.F[faces_c]])
+        features = None
+        if feature_edges is not None:
+            key = lambda EV: np.minimum(*EV.T) * mesh.n_vertices + np.maximum(*EV.T)  # noqa: E731
+            features = np.isin(key(used[part.EV]), key(mesh.EV[np.asarray(feature_edges, dtype=bool)]))
+        quads = max(int(round(part.face_areas.sum() / spacing ** 2)), 12 * (1 + part.genus))
+        result = None
+        for _ in range(3):
+            try:
+                result = quad_remesh(part, quads, feature_edges=features, **options)
+            except DirectionalError:  # too small or thin for any quads
+                break
+            if result.valid:
+                break
+            quads *= 4
+        if result is not None and result.valid:
+            part_V, part_faces = result.V, result.faces
+            pure = pure and result.pure_quad
+            notes.append(f"Part {c} of the input ({len(faces_c)} triangles) was remeshed on its own with "
+                         f"{len(part_faces)} faces.")
+        else:
+            part_V, part_faces = part.V, list(part.F)
+            pure = False
+            notes.append(f"Part {c} of the input ({len(faces_c)} triangles) is kept as its own triangles: no "
+                         "valid quad mesh of it was found.")
+        pieces.append(part_V)
+        polygons += [np.asarray(f, dtype=np.int64) + count for f in part_faces]
+        count += len(part_V)
+    # the vertices of the polygons taken out go
+    V = np.concatenate(pieces)
+    used = np.unique(np.concatenate(polygons))
+    index = np.full(len(V), -1, dtype=np.int64)
+    index[used] = np.arange(len(used))
+    return V[used], [index[f] for f in polygons], pure, notes

@@ -26,8 +26,6 @@ CASES = {
                                       core.SettingsError, "at least 4 faces"),
     "a target that is text": (lambda: core.quad_remesh(_tetrahedron_mesh(), "many"), core.SettingsError,
                               "must be a number"),
-    "two triangles to remesh": (lambda: core.quad_remesh(core.TriMesh(SQUARE, [[0, 1, 2], [0, 2, 3]]), 10),
-                                core.SingularSystemError, "too small"),
     "an unknown rounding": (lambda: core.SeamlessIntegrator(core.principal_matching(core.power_field(
         core.FaceTangentBundle(_tetrahedron_mesh()), 4).to_raw())).integrate("fastest"), core.SettingsError,
         "'batch' or 'greedy'"),
@@ -41,6 +39,15 @@ def test_bad_input_gets_a_clear_error_of_the_core(case):
     make, error, words = CASES[case]
     with pytest.raises(error, match=words):
         make()
+
+
+@pytest.mark.parametrize("F", [[[0, 1, 2]], [[0, 1, 2], [0, 2, 3]]], ids=["a triangle", "a square"])
+def test_one_or_two_triangles_remesh_to_a_valid_disc(F):
+    for target in (4, 10, 100):
+        result = core.quad_remesh(core.TriMesh(SQUARE, F), target)
+        out = core.TriMesh(result.V, core.PolygonMesh(result.V, result.faces).F)
+        assert result.valid and out.n_components == 1 and out.euler_characteristic == 1
+        assert len(out.boundary_loops) == 1 and target / 2 < len(result.faces) < 2 * target + 10
 
 
 def _written(tmp_path, name, content):
@@ -205,3 +212,24 @@ def test_a_polygon_that_cannot_be_split_is_named_with_its_line(tmp_path):
     path = _polygon_file(tmp_path, corners, [[0, 1, 5, 4], [0, 5, 1, 4]])
     with pytest.raises(core.FileFormatError, match=r"line 12: polygon 1 .* crosses itself"):
         core.read_mesh(path)
+
+
+def test_every_part_is_remeshed_however_small():
+    # a torus, one 100 times smaller (far below a quad at 300), and a lone triangle
+    from conftest import load_mesh
+
+    torus = load_mesh("torus.obj")
+    far = 3 * torus.bounding_box_diagonal
+    V = np.r_[torus.V, 0.01 * torus.V + far, [[-far, 0, 0], [-far + 0.3, 0, 0], [-far, 0.3, 0]]]
+    F = np.r_[torus.F, torus.F + torus.n_vertices, np.array([[0, 1, 2]]) + 2 * torus.n_vertices]
+    mesh = core.TriMesh(V, F)
+    result = core.quad_remesh(mesh, 300)
+    assert result.valid, result.message
+    # checked independently: three manifold parts, two tori and a disc, each where its input is
+    out = core.TriMesh(result.V, core.PolygonMesh(result.V, result.faces).F)
+    assert out.n_components == 3
+    assert sorted(out.component_euler_characteristics()) == [0, 0, 1]
+    centers = [out.V[out.vertex_component == c].mean(axis=0) for c in range(3)]
+    inputs = [mesh.V[mesh.vertex_component == c].mean(axis=0) for c in range(3)]
+    assert max(min(np.linalg.norm(c - i) for c in centers) for i in inputs) < 0.05 * torus.bounding_box_diagonal
+    assert "Part 1 of the input (1152 triangles) was remeshed on its own" in result.message

@@ -25,7 +25,7 @@ def test_the_input_itself_is_a_valid_surface_of_its_shape():
     ("punch a hole in the torus", r"part 1 .*: Euler characteristic -1 where the input has 0"),
     ("punch a hole in the torus", r"part 1 .*: 1 boundary loop where the input has no boundary loops"),
     ("torus twice", r"part 1 .*: 2 separate parts where the input has one"),
-    ("a vertex far off", r"a vertex lies \d+% of the input's size off its surface"),
+    ("a vertex far off", r"1 vertex lies up to \d+% of the input's size off its surface"),
     ("a face turned", r"oriented oppositely"),
     ("a fin", r"not a manifold surface"),
 ])
