@@ -132,14 +132,18 @@ def run_one(mesh_name, method, target):
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     q = core.mesh_quality(out_V, out_F, reference, samples=100_000)
     return dict(mesh=mesh_name, method=method, seconds=seconds, cpu=cpu, peak_mb=peak, triangles=len(F), note=note,
-                reference_chi=reference.euler_characteristic,
-                **q.__dict__)
+                reference_chi=reference.euler_characteristic, reference_genus=reference.genus,
+                reference_loops=len(reference.boundary_loops), **q.__dict__)
 
 
 def main(target, meshes=MESHES):
     print(f"\nQuad remeshers at {target} target faces (Hausdorff in % of the bounding-box diagonal; "
           "peak memory of the whole process, Blender included; wall and CPU seconds; "
           f"load average at the start {os.getloadavg()[0]:.2f})")
+    print("irreg: vertices with other than 4 quads around them inside, other than their boundary angle in right "
+          "angles on the boundary (2 on a straight stretch, 1 at a corner); H1: to the input, H2: both ways, quads as "
+          "bilinear patches; Hflat: both ways with every polygon flat (triangles from its first corner); flip: "
+          "normals against the input's; Jflip: quads with a negative scaled Jacobian; manif: judged on the polygons")
     for mesh_name in meshes:
         rows = []
         for method in METHODS:
@@ -148,10 +152,12 @@ def main(target, meshes=MESHES):
             line = [l for l in proc.stdout.splitlines() if l.startswith("{")]
             rows.append(json.loads(line[-1]) if line else dict(method=method, error=proc.stderr[-300:]))
         tri = next((r["triangles"] for r in rows if "triangles" in r), "?")
-        chi = next((r["reference_chi"] for r in rows if "reference_chi" in r), "?")
-        print(f"\n{mesh_name} ({tri} triangles, chi {chi})")
+        shape = next((f"chi {r['reference_chi']}, genus {r['reference_genus']}, {r['reference_loops']} boundary loops"
+                      for r in rows if "reference_chi" in r), "?")
+        print(f"\n{mesh_name} ({tri} triangles, {shape})")
         print(f"{'method':<16}{'wall s':>8}{'CPU s':>8}{'peak MB':>9}{'faces':>9}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
-              f"{'minJ':>7}{'meanJ':>7}{'H1%':>7}{'H2%':>7}{'flip':>6}{'manif':>6}{'chi':>5}{'genus':>6}")
+              f"{'minJ':>7}{'meanJ':>7}{'H1%':>7}{'H2%':>7}{'Hflat%':>8}{'flip':>6}{'Jflip':>6}{'manif':>6}{'chi':>5}"
+              f"{'genus':>6}{'loops':>6}")
         for r in rows:
             if "error" in r:
                 print(f"{r['method']:<16}failed: {r['error'].strip().splitlines()[-1] if r['error'].strip() else '?'}")
@@ -160,7 +166,8 @@ def main(target, meshes=MESHES):
                   f"{100 * r['quad_fraction']:>8.1f}{r['irregular_vertices']:>7}{r['mean_angle_deviation']:>8.2f}"
                   f"{r['min_scaled_jacobian']:>7.2f}{r['mean_scaled_jacobian']:>7.3f}"
                   f"{100 * r['hausdorff_to_reference']:>7.2f}{100 * r['hausdorff_symmetric']:>7.2f}"
-                  f"{r['flipped_faces']:>6}{str(r['manifold'])[0]:>6}{r['euler_characteristic']:>5}{r['genus']:>6}"
+                  f"{100 * r['hausdorff_flat']:>8.2f}{r['flipped_faces']:>6}{r['jacobian_flips']:>6}"
+                  f"{str(r['manifold'])[0]:>6}{r['euler_characteristic']:>5}{r['genus']:>6}{r['boundary_loops']:>6}"
                   + (f"   {r['note']}" if r['note'] else ""))
 
 

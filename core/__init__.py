@@ -69,7 +69,7 @@ from .power_field import (
     smoothness_energy,
     unit_power_field,
 )
-from .quality import MeshQuality, mesh_quality
+from .quality import MeshQuality, irregular_vertices, mesh_quality
 from .quad_density import chord_density, curvature_density, quad_density
 from .remesh import QuadRemesh, RemeshTuning, quad_remesh
 from .representations import (

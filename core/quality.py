@@ -18,6 +18,8 @@ Example: A grid of squares measured against itself: right angles, no distance
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .errors import DirectionalError
@@ -39,16 +41,28 @@ class MeshQuality:
     quad_fraction : float
         Share of the faces that are quads.
     irregular_vertices : int
-        Inner vertices of valence other than 4.
+        Vertices whose polygons are not as many as a regular quad mesh has there (see
+        :func:`irregular_vertices`): inner ones with other than four, boundary ones with
+        other than their boundary angle in right angles (two on a straight boundary,
+        one at a right-angled corner).
     mean_angle_deviation, max_angle_deviation : float
         Deviation of the quads' corner angles from 90 degrees.
     min_scaled_jacobian, mean_scaled_jacobian : float
         Scaled Jacobian of the quads' corners (1 for a square, negative where one folds).
     hausdorff_to_reference, hausdorff_symmetric : float
-        Largest distance from the mesh to the reference, and in both directions.
+        Largest distance from the mesh (its quads as bilinear patches) to the reference,
+        and in both directions.
+    hausdorff_flat : float
+        The same in both directions, with every polygon flat: split into triangles from
+        its first corner, as an exporter or a renderer splits it.
     flipped_faces : int
         Faces whose normal points against the reference's.
+    jacobian_flips : int
+        Quads with a corner of negative scaled Jacobian (folded, or not convex).
     manifold : bool
+        Whether the polygons themselves make an oriented 2-manifold: no corner twice in
+        a polygon, every edge in at most two polygons, run in opposite directions, and
+        the polygons around every vertex one fan.
     euler_characteristic, genus, boundary_loops : int
     """
 
@@ -61,7 +75,9 @@ class MeshQuality:
     mean_scaled_jacobian: float
     hausdorff_to_reference: float     # one-sided: mesh -> reference
     hausdorff_symmetric: float
+    hausdorff_flat: float
     flipped_faces: int
+    jacobian_flips: int
     manifold: bool
     euler_characteristic: int
     genus: int
@@ -95,17 +111,13 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     faces = [np.asarray(f, dtype=np.int64) for f in faces]
     degrees = np.array([len(f) for f in faces])
     polygons = PolygonMesh(V, faces)
+    manifold = polygons_are_manifold(faces)
     try:
         tri = TriMesh(polygons.V, polygons.F)
-        manifold, chi, genus, loops = True, tri.euler_characteristic, tri.genus, len(tri.boundary_loops)
-        boundary = tri.is_boundary_vertex
+        chi, genus, loops = tri.euler_characteristic, tri.genus, len(tri.boundary_loops)
     except DirectionalError:
         tri, manifold, chi, genus, loops = None, False, 0, 0, 0
-        boundary = np.zeros(len(V), dtype=bool)
-    valence = np.bincount(np.concatenate(faces), minlength=len(V)) if len(faces) else np.zeros(len(V), np.int64)
-    used = valence > 0
-    # interior vertices away from valence 4 (boundary vertices are not counted)
-    irregular = int(np.sum(used & ~boundary & (valence != 4)))
+    irregular = int(irregular_vertices(V, faces).sum())
     quads = np.array([f for f in faces if len(f) == 4], dtype=np.int64).reshape(-1, 4)
     if len(quads):
         P = V[quads]
@@ -118,8 +130,10 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
         dev = np.abs(np.degrees(corner_angles(P)) - 90.0)
         mean_dev, max_dev = float(dev.mean()), float(dev.max())
         min_j, mean_j = float(jac.min()), float(jac.mean())
+        jacobian_flips = int(np.sum(jac.min(axis=1) < 0))
     else:
         mean_dev = max_dev = min_j = mean_j = float("nan")
+        jacobian_flips = 0
     diagonal = reference.bounding_box_diagonal
     # the reference's own vertices too: spike tips and corners are where it strays farthest
     ref_points = np.vstack([sample_uniform(reference, samples, seed)[1], reference.V[reference.is_referenced]])
@@ -128,18 +142,94 @@ def mesh_quality(V, faces, reference, samples=200_000, seed=0):
     d_to_ref = np.linalg.norm(own_points - closest_points(reference, own_points, exact=True), axis=1).max()
     if tri is not None:
         d_from_ref = np.linalg.norm(ref_points - closest_points(surface, ref_points, exact=True), axis=1).max()
+        flat = _Triangles(V, polygons.F)
+        flat_points = np.vstack([sample_uniform(flat, samples, seed + 2)[1], V])
+        d_flat = max(np.linalg.norm(flat_points - closest_points(reference, flat_points, exact=True), axis=1).max(),
+                     np.linalg.norm(ref_points - closest_points(flat, ref_points, exact=True), axis=1).max())
     else:
-        d_from_ref = cKDTree(own_points).query(ref_points)[0].max()
+        d_from_ref = d_flat = cKDTree(own_points).query(ref_points)[0].max()
     flipped = int(flipped_polygons(V, faces, reference).sum())
     return MeshQuality(
         n_faces=len(faces), quad_fraction=float(np.mean(degrees == 4)) if len(faces) else 0.0,
         irregular_vertices=irregular, mean_angle_deviation=mean_dev, max_angle_deviation=max_dev,
         min_scaled_jacobian=min_j, mean_scaled_jacobian=mean_j,
         hausdorff_to_reference=float(d_to_ref / diagonal),
-        hausdorff_symmetric=float(max(d_to_ref, d_from_ref) / diagonal),
-        flipped_faces=flipped, manifold=manifold, euler_characteristic=int(chi), genus=int(genus),
+        hausdorff_symmetric=float(max(d_to_ref, d_from_ref) / diagonal), hausdorff_flat=float(d_flat / diagonal),
+        flipped_faces=flipped, jacobian_flips=jacobian_flips, manifold=manifold, euler_characteristic=int(chi), genus=int(genus),
         boundary_loops=int(loops),
     )
+
+
+def polygon_edges(faces):
+    """((e, 2) int64 directed edges of every polygon, corner to next corner, (e,) int64
+    the polygon of each)."""
+    if not len(faces):
+        return np.zeros((0, 2), dtype=np.int64), np.zeros(0, dtype=np.int64)
+    start = np.concatenate(faces)
+    end = np.concatenate([np.roll(f, -1) for f in faces])
+    return np.stack([start, end], axis=1), np.repeat(np.arange(len(faces)), [len(f) for f in faces])
+
+
+def polygons_are_manifold(faces):
+    """Whether polygons make an oriented 2-manifold by themselves (see
+    :attr:`MeshQuality.manifold`), judged on their own edges, not a triangulation's."""
+    if not len(faces):
+        return False
+    if any(len(np.unique(f)) != len(f) for f in faces):
+        return False
+    edges, owner = polygon_edges(faces)
+    if len(np.unique(edges, axis=0)) != len(edges):  # an edge run twice the same way
+        return False
+    undirected = np.sort(edges, axis=1)
+    _, counts = np.unique(undirected, axis=0, return_counts=True)
+    if counts.max() > 2:
+        return False
+    # one fan per vertex: the corners at it, linked across shared edges, form one group
+    n = int(edges.max()) + 1
+    key, reverse = edges[:, 0] * n + edges[:, 1], edges[:, 1] * n + edges[:, 0]
+    order = np.argsort(key)
+    at = order[np.minimum(np.searchsorted(key[order], reverse), len(key) - 1)]
+    twin = np.where(key[at] == reverse, at, -1)
+    sizes = np.array([len(f) for f in faces])
+    starts = np.r_[0, np.cumsum(sizes)[:-1]]
+    after = starts[owner] + (np.arange(len(edges)) - starts[owner] + 1) % sizes[owner]
+    # the corner starting edge h is the one starting the edge after h's twin
+    h = np.flatnonzero(twin >= 0)
+    graph = sp.coo_matrix((np.ones(h.size), (h, after[twin[h]])), shape=(len(edges), len(edges)))
+    _, fan = connected_components(graph, directed=False)
+    fans = np.bincount(np.unique(edges[:, 0] * len(edges) + fan) // len(edges), minlength=n)
+    return bool(fans.max() <= 1)
+
+
+def irregular_vertices(V, faces):
+    """(n,) bool: vertices around which the polygons are not as many as in a regular
+    quad mesh: four inside; on the boundary, the angle the polygons span there in right
+    angles (two on a straight stretch, one at a right-angled corner, three at a
+    reflex one), at least one. Vertices no polygon uses are not irregular.
+
+    Parameters
+    ----------
+    V : (n, 3) float64
+    faces : list of (k,) int64
+
+    Returns
+    -------
+    (n,) bool
+    """
+    V = np.asarray(V, dtype=np.float64)
+    irregular = np.zeros(len(V), dtype=bool)
+    if not len(faces):
+        return irregular
+    count = np.bincount(np.concatenate(faces), minlength=len(V))
+    edges, _ = polygon_edges(faces)
+    undirected, counts = np.unique(np.sort(edges, axis=1), axis=0, return_counts=True)
+    boundary = np.zeros(len(V), dtype=bool)
+    boundary[undirected[counts == 1].ravel()] = True
+    angle = np.zeros(len(V))
+    for _, corners in polygons_by_degree(faces):
+        np.add.at(angle, corners.ravel(), corner_angles(V[corners]).ravel())
+    expected = np.where(boundary, np.maximum(np.rint(angle / (np.pi / 2)), 1), 4)
+    return (count > 0) & (count != expected)
 
 
 class _Triangles(TriangleSearch):

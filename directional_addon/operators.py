@@ -620,8 +620,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         results.make_active(context, out)
         if self.hide_original:
             ob.hide_set(True)
-        valence = np.bincount(np.concatenate(result.faces), minlength=len(result.V)) if result.faces else np.zeros(0)
-        irregular = int(np.sum((valence > 0) & (valence != 4)))
+        irregular = int(core.irregular_vertices(result.V, result.faces).sum())
         seconds = time.perf_counter() - start
         out["directional_quads"] = float(np.mean(degrees == 4)) if len(degrees) else 0.0
         repaired = f" {repair.message}" if repair is not None and repair.changes else ""
