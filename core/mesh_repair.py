@@ -37,7 +37,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import MeshError
-from .trimesh import _DEGENERATE_RATIO, TriMesh
+from .trimesh import _DEGENERATE_RATIO, TriMesh, refuse_overflowing
 
 
 @dataclass
@@ -103,8 +103,10 @@ def repair_mesh(V, F, smallest_part=1e-3):
     if V.ndim != 2 or V.shape[1] != 3 or (F.size and (F.ndim != 2 or F.shape[1] != 3)):
         raise MeshError(f"Expected (n, 3) vertex positions and (m, 3) triangles, got shapes {V.shape} and {F.shape}.")
     if F.size and not np.issubdtype(F.dtype, np.integer) and not np.all(np.mod(F, 1) == 0):
-        raise MeshError("Face indices must be integers.")
+        raise MeshError("Face indices must be whole numbers (positions in the vertex list); some faces have "
+                        "fractional ones.")
     F = F.reshape(-1, 3).astype(np.int64)
+    refuse_overflowing(V)
     changes = []
     origin = np.arange(len(F))
 

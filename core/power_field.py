@@ -21,10 +21,13 @@ True
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg import eigh
 
 from .errors import FieldError
 from .field import CartesianField
 from .linear_solvers import factorize
+
+_DENSE_UP_TO = 64  # unknowns
 
 
 def connection_laplacian(bundle, N):
@@ -113,6 +116,10 @@ def _smallest_eigenvector(L, masses, align=None):
     dtype = np.complex128 if np.iscomplexobj(L.data) else np.float64
     if n == 1 or L.nnz == 0:
         return np.ones(n, dtype=dtype)
+    if n <= _DENSE_UP_TO:  # ARPACK needs more unknowns than its basis; a dense solve is exact and quick
+        _, vectors = eigh(L.toarray(), np.diag(masses), subset_by_index=[0, 0])
+        y = vectors[:, 0]
+        return _normalized(y, masses, align, dtype)
     M = sp.diags(masses).tocsc()
     shift = 1e-8 * abs(L.diagonal()).mean() / masses.mean()
     # Double precision and a tight tolerance: the unit-length flow downstream amplifies
@@ -125,7 +132,11 @@ def _smallest_eigenvector(L, masses, align=None):
     rng = np.random.default_rng(0)
     start = rng.normal(size=n) + (1j * rng.normal(size=n) if dtype == np.complex128 else 0.0)
     _, vec = spla.eigsh(L, k=1, M=M, sigma=-shift, OPinv=op, which="LM", v0=start, ncv=min(8, n - 1), tol=1e-10)
-    y = vec[:, 0]
+    return _normalized(vec[:, 0], masses, align, dtype)
+
+
+def _normalized(y, masses, align, dtype):
+    """The eigenvector ``y`` with its phase and length fixed (see :func:`_smallest_eigenvector`)."""
     if dtype == np.complex128:
         overlap = 0.0 if align is None else np.vdot(align, y)
         if align is not None and abs(overlap) > 1e-9 * np.abs(align).sum() * np.abs(y).max():

@@ -370,10 +370,14 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     return QuadRemesh(V, faces, pure_quad and check.valid, check.valid, message, int(len(field.sing_indices)), times)
 
 
+_MOST_PARTS_ALONE = 16
+
+
 def _remesh_parts_alone(mesh, V, faces, check, spacing, feature_edges, options):
     """Replace the polygons of the input's parts that ``check`` found wanting by a remesh
     of each part alone, with quads small enough for it (4x more at each of three tries),
-    or by its own triangles where none is valid.
+    or by its own triangles where none is valid (the largest 16 parts; the others keep
+    their triangles).
 
     Returns
     -------
@@ -387,7 +391,20 @@ def _remesh_parts_alone(mesh, V, faces, check, spacing, feature_edges, options):
     polygons = [f for f, part in zip(faces, check.polygon_part) if part not in check.bad_parts]
     pieces, pure, notes = [V], True, []
     count = len(V)
-    for c in check.bad_parts:
+    area = np.bincount(mesh.face_component, mesh.face_areas, mesh.n_components)
+    bad = check.bad_parts[np.argsort(-area[check.bad_parts], kind="stable")]
+    for c in bad[_MOST_PARTS_ALONE:]:  # a soup of many parts: past the largest, each as it is
+        faces_c = np.flatnonzero(mesh.face_component == c)
+        used = np.unique(mesh.F[faces_c])
+        pieces.append(mesh.V[used])
+        index = np.full(mesh.n_vertices, -1, dtype=np.int64)
+        index[used] = count + np.arange(len(used))
+        polygons += list(index[mesh.F[faces_c]])
+        count += len(used)
+    if len(bad) > _MOST_PARTS_ALONE:
+        pure = False
+        notes.append(f"{len(bad) - _MOST_PARTS_ALONE} more parts of the input are kept as their own triangles.")
+    for c in bad[:_MOST_PARTS_ALONE]:
         faces_c = np.flatnonzero(mesh.face_component == c)
         used = np.unique(mesh.F[faces_c])
         index = np.full(mesh.n_vertices, -1, dtype=np.int64)

@@ -52,6 +52,14 @@ _DEGENERATE_RATIO = 1e-12
 _LARGEST_COORDINATE = 1e75  # to the fourth power (products of areas in the solvers) it still fits a float64
 
 
+def refuse_overflowing(V):
+    """Raise MeshError for vertex coordinates ((n, 3) float64) too large for areas."""
+    largest = np.abs(V[np.isfinite(V)]).max(initial=0.0)
+    if largest > _LARGEST_COORDINATE:
+        raise MeshError(f"Vertex coordinates reach {largest:.3g}: areas and angles overflow at that size; "
+                        "scale the mesh down.")
+
+
 def _readonly(a):
     a.flags.writeable = False
     return a
@@ -119,17 +127,16 @@ class TriMesh(TriangleSearch):
             raise MeshError(f"The mesh has {len(F)} faces but no vertex positions.")
         if V.ndim != 2 or V.shape[1] != 3:
             raise MeshError(f"Vertex positions must be an (n, 3) array, got shape {V.shape}.")
-        largest = np.abs(V[np.isfinite(V)]).max(initial=0.0)
-        if largest > _LARGEST_COORDINATE:
-            raise MeshError(f"Vertex coordinates reach {largest:.3g}: areas and angles overflow at that size; "
-                            "scale the mesh down.")
+        refuse_overflowing(V)
         if F.ndim != 2 or F.shape[1] != 3:
             raise MeshError(
                 f"Faces must be an (n, 3) array of vertex indices (triangles), got shape {F.shape}."
             )
         if not np.issubdtype(F.dtype, np.integer):
-            if not np.all(np.mod(F, 1) == 0):
-                raise MeshError("Face indices must be integers.")
+            fractional = np.flatnonzero(np.any(np.mod(F, 1) != 0, axis=1))
+            if fractional.size:
+                raise MeshError("Face indices must be whole numbers (positions in the vertex list); faces {faces} "
+                                "have fractional ones.", faces=fractional)
         F = F.astype(np.int64)
         bad = np.flatnonzero(np.any((F < 0) | (F >= len(V)), axis=1))
         if bad.size:

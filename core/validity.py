@@ -83,6 +83,14 @@ def surface_problems(mesh, V, faces, vertex_face=None):
 def check_surface(mesh, V, faces, vertex_face=None):
     """Polygons checked against their input part by part (see :func:`surface_problems`).
 
+    Parameters
+    ----------
+    mesh : TriMesh
+    V : (n, 3) float64
+    faces : list of (k,) int64
+    vertex_face : (n,) int64, optional
+        As for :func:`surface_problems`.
+
     Returns
     -------
     SurfaceCheck
