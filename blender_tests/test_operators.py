@@ -260,8 +260,12 @@ def _count_objects():
     return len(bpy.data.objects)
 
 
-@pytest.mark.parametrize("case", ["non-manifold", "empty", "empty selection", "degenerate"])
-def test_bad_input_reports_an_error_and_creates_nothing(case):
+BAD_MESHES = ["non-manifold", "empty", "degenerate", "moebius", "bow tie"]
+
+
+@pytest.mark.parametrize("case, operator", [(case, op) for case in BAD_MESHES for op in ("design_field", "quad_remesh")]
+                         + [("empty selection", "design_field")])
+def test_bad_input_reports_an_error_and_creates_nothing(case, operator):
     if case == "non-manifold":
         ob = mesh_object("fin", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1]],
                          [[0, 1, 2], [1, 0, 3], [0, 1, 4]])
@@ -272,19 +276,50 @@ def test_bad_input_reports_an_error_and_creates_nothing(case):
     elif case == "degenerate":
         ob = mesh_object("flat", [[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]])
         kwargs, words = {}, "zero area"
+    elif case == "moebius":
+        k = 16
+        t = np.linspace(0, 2 * np.pi, k, endpoint=False)
+        ring = np.c_[np.cos(t), np.sin(t), np.zeros(k)]
+        twist = np.c_[np.cos(t / 2) * np.cos(t), np.cos(t / 2) * np.sin(t), np.sin(t / 2)]
+        quads = [[i, k + i, k + (i + 1) % k, (i + 1) % k] if i < k - 1 else [i, k + i, 0, k] for i in range(k)]
+        ob = mesh_object("moebius", np.r_[ring + 0.3 * twist, ring - 0.3 * twist], quads)
+        kwargs, words = {}, "not orientable|opposite orientations"
+    elif case == "bow tie":
+        ob = mesh_object("bowtie", [[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], [[0, 1, 2], [0, 3, 4]])
+        kwargs, words = {}, "non-manifold"
     else:
         bpy.ops.mesh.primitive_monkey_add()
         ob = bpy.context.active_object
         ob.data.edges.foreach_set("select", np.zeros(len(ob.data.edges), bool))
         kwargs, words = {"align_selected": True}, "No edges are selected"
+    if operator == "quad_remesh":
+        kwargs = {"target_faces": 100}
     n = _count_objects()
     before = geometry_snapshot(ob)
-    with pytest.raises(RuntimeError, match=words):
-        run(bpy.ops.directional.design_field, ob, **kwargs)
+    with pytest.raises(RuntimeError, match=words) as error:
+        run(getattr(bpy.ops.directional, operator), ob, **kwargs)
+    assert "Traceback" not in str(error.value) and len(str(error.value).splitlines()) == 1
     assert _count_objects() == n
     assert "directional_field" not in ob.data
     assert not [a for a in ob.data.attributes if a.name.startswith("directional")]
     assert geometry_snapshot(ob) == before
+
+
+def test_a_fault_of_the_add_on_is_reported_in_one_line_without_a_traceback(core, monkeypatch, capsys):
+    def broken(*_, **__):
+        raise ValueError("an internal fault\nwith a second line")
+
+    monkeypatch.setattr(core, "quad_remesh", broken)
+    bpy.ops.mesh.primitive_uv_sphere_add()
+    ob = bpy.context.active_object
+    n, before = _count_objects(), geometry_snapshot(ob)
+    with pytest.raises(RuntimeError) as error:
+        run(bpy.ops.directional.quad_remesh, ob, target_faces=100)
+    report = str(error.value)
+    assert "Quad Remesh failed unexpectedly (ValueError: an internal fault)" in report and "system console" in report
+    assert "Traceback" not in report and len(report.strip().splitlines()) == 1
+    assert "Traceback" in capsys.readouterr().err  # the details, for a bug report
+    assert _count_objects() == n and geometry_snapshot(ob) == before
 
 
 def test_operators_refuse_what_they_cannot_work_on():

@@ -7,6 +7,7 @@ from the mesh become an error report and the operator cancels with nothing creat
 
 import os
 import time
+import traceback
 from types import SimpleNamespace
 
 import bpy
@@ -22,6 +23,20 @@ def _core():
     from .. import core  # heavy (scipy): imported when an operator runs
 
     return core
+
+
+def report_failure(operator, error, core):
+    """Report an error in one line and cancel: the core's and the mesh reader's own
+    messages as they are; anything else as a fault of this add-on, its traceback in the
+    system console."""
+    if isinstance(error, (core.DirectionalError, mesh_data.BlenderMeshError)):
+        operator.report({'ERROR'}, str(error))
+    else:
+        traceback.print_exception(error)
+        first_line = str(error).splitlines()[0] if str(error) else "no message"
+        operator.report({'ERROR'}, f"{operator.bl_label} failed unexpectedly ({type(error).__name__}: {first_line}); "
+                                   "the details are in the system console. Please report this.")
+    return {'CANCELLED'}
 
 
 class _MeshOperator:
@@ -47,11 +62,11 @@ class _MeshOperator:
         try:
             with mesh_data.object_mode(context.active_object):
                 return self.run(context, core)
-        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+        except Exception as error:
+            return report_failure(self, error, core)
         finally:
             wm.progress_end()
+
 
     def source_field(self, context, core):
         """TriMesh, face bundle, stored field (CartesianField) and triangle -> polygon map
@@ -94,9 +109,8 @@ class _LongOperator(_MeshOperator):
         try:
             with mesh_data.object_mode(context.active_object):
                 work, self._finish = self.prepare(context, core)
-        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+        except Exception as error:
+            return report_failure(self, error, core)
         self._source = context.active_object
         self._job = jobs.Job(work).start()
         wm = context.window_manager
@@ -123,17 +137,13 @@ class _LongOperator(_MeshOperator):
         self._stop(context)
         core = _core()
         if job.error is not None:
-            if isinstance(job.error, (core.DirectionalError, mesh_data.BlenderMeshError)):
-                self.report({'ERROR'}, str(job.error))
-                return {'CANCELLED'}
-            raise job.error
+            return report_failure(self, job.error, core)
         try:
             with context.temp_override(active_object=self._source, object=self._source):
                 with mesh_data.object_mode(self._source):
                     return self._finish(context, job.result)
-        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+        except Exception as error:
+            return report_failure(self, error, core)
 
     def _stop(self, context):
         wm = context.window_manager
@@ -620,7 +630,7 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         results.make_active(context, out)
         if self.hide_original:
             ob.hide_set(True)
-        irregular = int(core.irregular_vertices(result.V, result.faces).sum())
+        irregular = int(_core().irregular_vertices(result.V, result.faces).sum())
         seconds = time.perf_counter() - start
         out["directional_quads"] = float(np.mean(degrees == 4)) if len(degrees) else 0.0
         repaired = f" {repair.message}" if repair is not None and repair.changes else ""
@@ -785,9 +795,8 @@ class DIRECTIONAL_OT_import_off(ImportHelper, bpy.types.Operator):
                     raise mesh_data.BlenderMeshError(f"{os.path.basename(field_path)} is given per triangle, but "
                                                      f"the mesh has other polygons.")
                 field = _read_raw_field(core, field_path, len(read.faces))
-        except (core.DirectionalError, mesh_data.BlenderMeshError) as error:
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
+        except Exception as error:
+            return report_failure(self, error, core)
         name = os.path.splitext(os.path.basename(self.filepath))[0]
         ob = bpy.data.objects.new(name, results.new_mesh(name, read.V, read.faces))
         if field is not None:
