@@ -74,9 +74,17 @@ class CartesianField:
 
     @classmethod
     def from_raw(cls, bundle, raw):
+        """raw : (n_spaces, N) complex, the N vectors of every tangent space in its basis.
+
+        Raises
+        ------
+        FieldError
+            For another shape, or NaN or infinite vectors.
+        """
         raw = np.asarray(raw, dtype=np.complex128)
         if raw.ndim != 2:
             raise FieldError(f"A raw field needs shape (n_spaces, N), got {raw.shape}.")
+        _refuse_non_finite(raw.reshape(len(raw), -1))
         return cls(bundle, raw.shape[1], "raw", raw)
 
     @classmethod
@@ -96,9 +104,7 @@ class CartesianField:
         if vectors.ndim != 3 or vectors.shape[2] != 3:
             raise FieldError(f"Extrinsic vectors need shape (n_spaces, N, 3), got {vectors.shape}.")
         bundle.check_field_shape(vectors)
-        bad = np.flatnonzero(~np.isfinite(vectors).all(axis=(1, 2)))
-        if bad.size:
-            raise FieldError(f"{bad.size} tangent spaces have NaN or infinite vectors, e.g. {bad[:5].tolist()}.")
+        _refuse_non_finite(vectors.reshape(len(vectors), -1))
         return cls.from_raw(bundle, _counter_clockwise(bundle.to_intrinsic(np.arange(bundle.n_spaces), vectors)))
 
     @property
@@ -176,3 +182,11 @@ def constraint_vectors(bundle, spaces, vectors, what="Constraint", distinct=Fals
     if not np.all(np.isfinite(vectors)) or np.any(vectors == 0):
         raise FieldError(f"{what} vectors must be finite and non-zero.")
     return spaces, vectors
+
+
+def _refuse_non_finite(values):
+    """Raise FieldError naming the tangent spaces whose row of ``values`` ((n, k)) holds
+    NaN or infinity."""
+    bad = np.flatnonzero(~np.isfinite(values).all(axis=1))
+    if bad.size:
+        raise FieldError(f"{bad.size} tangent spaces have NaN or infinite vectors, e.g. {bad[:5].tolist()}.")

@@ -29,6 +29,9 @@ CASES = {
     "an unknown rounding": (lambda: core.SeamlessIntegrator(core.principal_matching(core.power_field(
         core.FaceTangentBundle(_tetrahedron_mesh()), 4).to_raw())).integrate("fastest"), core.SettingsError,
         "'batch' or 'greedy'"),
+    "a raw field with NaN": (lambda: core.CartesianField.from_raw(core.FaceTangentBundle(_tetrahedron_mesh()),
+                                                                  [[1, 1j], [np.nan, 1], [1, 1], [1, 1]]),
+                             core.FieldError, r"1 tangent spaces have NaN or infinite vectors, e.g. \[1\]"),
     "an unknown design method": (lambda: core.design_field(core.FaceTangentBundle(_tetrahedron_mesh()), "magic"),
                                  core.SettingsError, "Unknown design method"),
 }
