@@ -305,6 +305,41 @@ def test_bad_input_reports_an_error_and_creates_nothing(case, operator):
     assert geometry_snapshot(ob) == before
 
 
+def _awkward(case):
+    """Valid but awkward meshes of the core's bad-input corpus, as Blender objects."""
+    rng = np.random.default_rng(0)
+    if case == "loose vertices":
+        bpy.ops.mesh.primitive_uv_sphere_add()
+        ob = bpy.context.active_object
+        ob.data.vertices.add(12)
+        ob.data.vertices.foreach_set("co", np.r_[np.array([v.co[:] for v in ob.data.vertices[:-12]]),
+                                                 rng.normal(size=(12, 3))].ravel())
+        return ob
+    if case == "two triangles":
+        return mesh_object("square", [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], [[0, 1, 2], [0, 2, 3]])
+    if case == "a soup of triangles":
+        V = (rng.uniform(-5, 5, (10, 1, 3)) + rng.normal(size=(10, 3, 3))).reshape(-1, 3)
+        return mesh_object("soup", V, np.arange(30).reshape(-1, 3))
+    bpy.ops.mesh.primitive_uv_sphere_add()  # a sphere beside one 1000 times smaller
+    big = bpy.context.active_object
+    V, T, _ = arrays(big)
+    bpy.data.objects.remove(big)
+    return mesh_object("pair", np.r_[V, 1e-3 * V + 5.0], np.r_[T, T + len(V)])
+
+
+@pytest.mark.parametrize("case", ["loose vertices", "two triangles", "a soup of triangles", "a sphere and a speck"])
+def test_awkward_meshes_remesh_to_valid_surfaces_of_every_part(case, core):
+    ob = _awkward(case)
+    before = geometry_snapshot(ob)
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=200) == {'FINISHED'}
+    assert geometry_snapshot(ob) == before
+    (quads,) = _results(ob, "quad_remesh")
+    V, T, _ = arrays(quads)
+    out, source = core.TriMesh(V, T), core.TriMesh(*arrays(ob)[:2])
+    assert out.n_components == source.n_components
+    assert sorted(out.component_euler_characteristics()) == sorted(source.component_euler_characteristics())
+
+
 def test_a_fault_of_the_add_on_is_reported_in_one_line_without_a_traceback(core, monkeypatch, capsys):
     def broken(*_, **__):
         raise ValueError("an internal fault\nwith a second line")
