@@ -33,7 +33,7 @@ def main(max_faces=700_000):
     print(f"{'faces':>10}{'first field':>16}{'set new':>16}{'direction':>16}{'remove':>16}{'move':>16}"
           f"{'fresh design':>16}{'factorized':>11}")
     while len(F) <= max_faces:
-        if len(F) >= 40_000:
+        if len(F) >= 30_000:
             bundle = core.FaceTangentBundle(core.TriMesh(V, F))
             rng = np.random.default_rng(0)
             session = core.FieldEditSession(bundle, 4)
