@@ -546,31 +546,71 @@ def test_quad_remesh_follows_edges_marked_sharp_through_the_modifiers():
     """A sphere (with a Subdivision Surface modifier, applied by default) whose equator is
     marked sharp: the quads run along the equator, as they do with the modifier off,
     and not without the marks (the equator is smooth)."""
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
-    ob = bpy.context.active_object
+    ob, equator = _equator_sphere()
     me = ob.data
-    V, _, _ = arrays(ob)
-    ev = np.empty(2 * len(me.edges), np.int32)
-    me.edges.foreach_get("vertices", ev)
-    equator = np.all(np.abs(V[ev.reshape(-1, 2), 2]) < 1e-6, axis=1)
     marks = me.attributes.new("sharp_edge", 'BOOLEAN', 'EDGE')
     ob.modifiers.new("sub", 'SUBSURF').levels = 1
-
-    def along_equator(**settings):
-        """Length of the quads' edges on the equator, in turns around it."""
-        assert run(bpy.ops.directional.quad_remesh, ob, target_faces=600, **settings) == {'FINISHED'}
-        (quads,) = _results(ob, "quad_remesh")
-        edges = _quad_edges(quads)
-        on = np.all(np.abs(edges[:, :, 2]) < 1e-4, axis=1)
-        return np.linalg.norm(edges[on, 1] - edges[on, 0], axis=1).sum() / (2 * np.pi)
-
-    unmarked = along_equator()
+    unmarked = _along_equator(ob)
     marks.data.foreach_set("value", equator)
     me.update()
-    with_modifiers, without = along_equator(), along_equator(use_modifiers=False)
+    with_modifiers, without = _along_equator(ob), _along_equator(ob, use_modifiers=False)
     # measured: 0.73 to 0.93 (of 14 to 16 edges) with the modifier, 0.89 without, 0.0
     # unmarked; 3 edges of 16 (about 0.19) before the marks were read through the modifiers
     assert with_modifiers > 0.6 and without > 0.6 and unmarked < 0.1, (with_modifiers, without, unmarked)
+
+
+def _equator_sphere():
+    """A UV sphere and the (nE,) bool of its equator's edges."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    ob = bpy.context.active_object
+    V, _, _ = arrays(ob)
+    ev = np.empty(2 * len(ob.data.edges), np.int32)
+    ob.data.edges.foreach_get("vertices", ev)
+    return ob, np.all(np.abs(V[ev.reshape(-1, 2), 2]) < 1e-6, axis=1)
+
+
+def _along_equator(ob, **settings):
+    """Length of a remesh's quad edges on the equator, in turns around it."""
+    assert run(bpy.ops.directional.quad_remesh, ob, target_faces=600, **settings) == {'FINISHED'}
+    (quads,) = _results(ob, "quad_remesh")
+    edges = _quad_edges(quads)
+    on = np.all(np.abs(edges[:, :, 2]) < 1e-4, axis=1)
+    return np.linalg.norm(edges[on, 1] - edges[on, 0], axis=1).sum() / (2 * np.pi)
+
+
+def test_quad_remesh_follows_seams_and_material_boundaries_and_keeps_the_materials():
+    ob, equator = _equator_sphere()
+    ob.data.edges.foreach_set("use_seam", equator)
+    assert _along_equator(ob, use_seams=True) > 0.6 and _along_equator(ob) < 0.1
+    # the southern half in a second material
+    ob.data.edges.foreach_set("use_seam", np.zeros(len(equator), bool))
+    for name in ("north", "south"):
+        ob.data.materials.append(bpy.data.materials.new(name))
+    centers = np.array([p.center[:] for p in ob.data.polygons])
+    ob.data.polygons.foreach_set("material_index", (centers[:, 2] < 0).astype(np.int32))
+    assert _along_equator(ob, use_material_boundaries=True) > 0.6
+    (quads,) = _results(ob, "quad_remesh")
+    material = np.zeros(len(quads.data.polygons), np.int32)
+    quads.data.polygons.foreach_get("material_index", material)
+    middles = np.array([p.center[:] for p in quads.data.polygons])
+    assert np.all(material == (middles[:, 2] < 0)) and [m.name for m in quads.data.materials] == ["north", "south"]
+
+
+def test_quad_remesh_by_size_makes_quads_of_that_size_as_the_object_is_seen(core):
+    bpy.ops.mesh.primitive_cube_add(size=2.0)  # 24 square units
+    ob = bpy.context.active_object
+    counts = {}
+    for scale in (1.0, 2.0):
+        ob.scale = (scale,) * 3
+        assert run(bpy.ops.directional.quad_remesh, ob, by_size=True, quad_size=0.25) == {'FINISHED'}
+        (quads,) = _results(ob, "quad_remesh")
+        counts[scale] = len(quads.data.polygons)
+        edges = _quad_edges(quads) * scale
+        lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
+        assert abs(np.median(lengths) / 0.25 - 1) < 0.15, (scale, np.median(lengths))
+    assert 0.7 * 384 < counts[1.0] < 1.3 * 384 and 3.3 < counts[2.0] / counts[1.0] < 4.7, counts
+    with pytest.raises(RuntimeError, match="the most is 1,000,000"):
+        run(bpy.ops.directional.quad_remesh, ob, by_size=True, quad_size=1e-4)
 
 
 def test_quad_remesh_makes_square_quads_on_an_object_scaled_unevenly(core):

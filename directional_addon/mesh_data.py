@@ -26,7 +26,7 @@ class BlenderMeshError(Exception):
     """The object cannot be read as a mesh (shown to the user as an error report)."""
 
 
-def read_mesh(obj, depsgraph=None, evaluated=False, marked_sharp=False):
+def read_mesh(obj, depsgraph=None, evaluated=False, marked_sharp=False, marks=False):
     """Arrays of a mesh object, in object space.
 
     Returns
@@ -37,6 +37,10 @@ def read_mesh(obj, depsgraph=None, evaluated=False, marked_sharp=False):
     sharp : (s, 2) int64, with ``marked_sharp`` only
         The end points of the edges marked sharp (of the mesh as evaluated, with
         ``evaluated``: the modifiers carry the marks onto the edges they make).
+    seams : (m, 2) int64, with ``marks`` only
+        The end points of the edges marked as UV seams, likewise.
+    triangle_material : (nT,) int64, with ``marks`` only
+        The material slot of every triangle's polygon.
     """
     if obj is None or obj.type != 'MESH':
         raise BlenderMeshError("The active object is not a mesh.")
@@ -61,11 +65,17 @@ def read_mesh(obj, depsgraph=None, evaluated=False, marked_sharp=False):
         mesh.loop_triangles.foreach_get("vertices", tris)
         mesh.loop_triangles.foreach_get("polygon_index", poly)
         sharp = edge_vertices(mesh)[edge_flags(mesh, "sharp_edge")] if marked_sharp else None
+        if marks:
+            seams = edge_vertices(mesh)[edge_flags(mesh, "use_seam")]
+            material = np.zeros(len(mesh.polygons), dtype=np.int32)
+            mesh.polygons.foreach_get("material_index", material)
+            triangle_material = material.astype(np.int64)[poly]
     finally:
         if owner is not None:
             owner.to_mesh_clear()
     arrays = (positions.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3).astype(np.int64), poly.astype(np.int64))
-    return arrays + (sharp,) if marked_sharp else arrays
+    arrays += (sharp,) if marked_sharp else ()
+    return arrays + (seams, triangle_material) if marks else arrays
 
 
 def stretch(obj):

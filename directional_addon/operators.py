@@ -582,24 +582,39 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
     def prepare(self, context, core):
         start = time.perf_counter()
         ob = context.active_object
-        V, F, poly, sharp = mesh_data.read_mesh(ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers,
-                                                marked_sharp=True)
+        V, F, poly, sharp, seams, triangle_material = mesh_data.read_mesh(
+            ob, context.evaluated_depsgraph_get(), evaluated=self.use_modifiers, marked_sharp=True, marks=True)
         # quads square in the world: an object scaled unevenly is remeshed as it looks
-        stretch = mesh_data.stretch(ob)
+        seen = stretch = mesh_data.stretch(ob)
         if np.abs(stretch - stretch[0, 0] * np.eye(3)).max() <= 1e-6 * stretch[0, 0]:
             stretch = np.eye(3)
         repair = None
         if self.repair_mesh:
             repair = core.repair_mesh(V @ stretch.T, F)
             mesh, vertex_origin = repair.mesh, repair.vertex_origin
+            triangle_material = triangle_material[repair.face_origin]
         else:
             try:
                 mesh, vertex_origin = mesh_data.core_mesh(core, V @ stretch.T, F, poly), np.arange(len(V))
             except core.MeshError as error:
                 raise type(error)(f"{error} Or turn on Repair Mesh to have it done for this remesh.") from None
-        features = None
-        if self.use_sharp and len(sharp):
-            features = mesh_data.match_edges(sharp, vertex_origin[mesh.EV], len(V)) >= 0
+        features = np.zeros(mesh.n_edges, dtype=bool)
+        for followed, marked in ((self.use_sharp, sharp), (self.use_seams, seams)):
+            if followed and len(marked):
+                features |= mesh_data.match_edges(marked, vertex_origin[mesh.EV], len(V)) >= 0
+        materials_differ = mesh.inner_edges[triangle_material[mesh.EF[mesh.inner_edges, 0]]
+                                            != triangle_material[mesh.EF[mesh.inner_edges, 1]]]
+        if self.use_material_boundaries:
+            features[materials_differ] = True
+        target = self.target_faces
+        if self.by_size:
+            corners = (V @ seen.T)[F]  # the area as the object is seen, its uniform scale too
+            area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+            target = area.sum() / self.quad_size ** 2
+            if target > 1_000_000:
+                raise core.SettingsError(f"Quads of size {self.quad_size:.4g} would be about {target:,.0f} on this "
+                                         "object; the most is 1,000,000: choose a larger size.")
+            target = max(int(round(target)), 8)
         guide_faces = guide_directions = None
         if self.align_strokes:
             strokes = [line @ stretch.T for line in guide_strokes(context, ob, self.guide_object)]
@@ -609,23 +624,35 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
             normal = np.linalg.solve(stretch, np.eye(3)["XYZ".index(self.symmetry)])
             symmetry = (np.zeros(3), normal / np.linalg.norm(normal))
         options = dict(sharp_angle=self.sharp_angle if self.use_sharp else None, align_boundary=self.align_boundary,
-                       curvature_weight=self.curvature_weight, feature_edges=features, guide_faces=guide_faces,
+                       curvature_weight=self.curvature_weight, feature_edges=features if features.any() else None,
+                       guide_faces=guide_faces,
                        guide_directions=guide_directions, symmetry=symmetry, adaptive=self.adaptive,
                        chord_tolerance=self.tolerance / 100 or None, fit_surface=self.fit_surface,
                        injective=self.injective, relax_field=self.relax_field)
-        target = self.target_faces
+        several_materials = len(np.unique(triangle_material)) > 1
 
         def work(progress):
-            return core.quad_remesh(mesh, target, progress=progress, **options)
+            result = core.quad_remesh(mesh, target, progress=progress, **options)
+            material = None
+            if several_materials and result.faces:
+                # every polygon takes the material of the surface under its middle
+                corners = np.concatenate(result.faces)
+                sizes = np.array([len(f) for f in result.faces])
+                middles = np.add.reduceat(result.V[corners], np.r_[0, np.cumsum(sizes)[:-1]]) / sizes[:, None]
+                material = triangle_material[core.closest_faces_and_points(mesh, middles)[0]]
+            return result, material
 
         return work, lambda context, result: self.write(context, result, start, stretch, repair)
 
-    def write(self, context, result, start, stretch, repair):
+    def write(self, context, output, start, stretch, repair):
+        result, material = output
         ob = context.active_object
         results.remove_previous(ob, "quad_remesh")
         degrees = np.array([len(f) for f in result.faces])
         data = results.new_mesh(ob.name + ".quads", np.linalg.solve(stretch, result.V.T).T, result.faces)
         results.match_look(ob.data, data)
+        if material is not None:
+            data.polygons.foreach_set("material_index", material.astype(np.int32))
         out = results.link_result(context, ob, "quad_remesh", data, ob.name + ".quads", helper=False)
         results.make_active(context, out)
         if self.hide_original:

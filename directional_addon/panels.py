@@ -123,7 +123,9 @@ class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):
         settings = context.scene.directional
         layout = self.layout
         layout.use_property_split = True
-        layout.prop(settings, "remesh_target_faces")
+        row = layout.row(heading="Quads")
+        row.prop(settings, "remesh_by_size", text="By Size")
+        layout.prop(settings, "remesh_quad_size" if settings.remesh_by_size else "remesh_target_faces")
         row = layout.row(heading="Symmetry")
         row.prop(settings, "symmetry", expand=True)
         col = layout.column(heading="Follow")
@@ -132,6 +134,8 @@ class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):
         row.active = settings.remesh_use_sharp
         row.prop(settings, "remesh_sharp_angle")
         col.prop(settings, "remesh_align_boundary", text="Boundaries")
+        col.prop(settings, "remesh_use_seams", text="Seams")
+        col.prop(settings, "remesh_use_material_boundaries", text="Material Boundaries")
         col.prop(settings, "align_strokes", text="Guide Strokes")
         layout.prop(settings, "remesh_adaptive")
         col = layout.column(heading="Object")

@@ -76,6 +76,17 @@ DESIGN_PROPERTIES = dict(
 REMESH_PROPERTIES = dict(
     target_faces=IntProperty(name="Quad Count", description="About how many quads to make",
                              default=2000, min=8, max=1_000_000),
+    by_size=BoolProperty(name="By Size", description="Set the size of the quads instead of their count",
+                         default=False),
+    quad_size=FloatProperty(name="Quad Size", description="About how long the quads' edges are, as the object "
+                                                          "is seen (its scale applied)",
+                            default=0.1, min=1e-6, soft_min=1e-3, subtype='DISTANCE', unit='LENGTH'),
+    use_seams=BoolProperty(name="Follow Seams", description="Run edge loops along the edges marked as UV seams",
+                           default=False),
+    use_material_boundaries=BoolProperty(name="Follow Material Boundaries",
+                                         description="Run edge loops along the borders between materials (every "
+                                                     "quad takes the material of the surface under it either way)",
+                                         default=False),
     use_sharp=BoolProperty(name="Follow Sharp Edges",
                            description="Run edge loops along sharp edges: those marked sharp, and those sharper "
                                        "than the angle below", default=True),
