@@ -8,7 +8,7 @@ import pytest
 
 from conftest import DATA, MODULE, USER_DIR, arrays, geometry_snapshot, mesh_object, run
 
-OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar", "parameterize", "quad_remesh",
+OPERATORS = ["design_field", "prescribe_singularity", "show_singularities", "show_glyphs", "trace_streamlines", "show_scalar", "parameterize", "quad_remesh", "edit_field",
              "import_field", "import_off", "export_field"]
 
 
@@ -1056,3 +1056,77 @@ def test_an_error_about_faces_names_blenders_polygons_not_triangles():
     ob = mesh_object("strip", V, [[0, 1, 2, 3], [1, 4, 5, 2], [4, 6, 7, 5]])
     with pytest.raises(RuntimeError, match=r"Faces 2 have zero area"):
         run(bpy.ops.directional.design_field, ob)
+
+
+def _edit_tool(extension, core):
+    """A UV sphere with a designed field, and a FieldEditTool on it."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    ob = bpy.context.active_object
+    assert run(bpy.ops.directional.design_field, ob) == {'FINISHED'}
+    V, F, poly = arrays(ob)
+    return ob, poly, extension.directional_addon.edit_tool.FieldEditTool(core, core.TriMesh(V, F), 4)
+
+
+def _drag(tool, face, tangent, shift=False):
+    """Click face's middle from outside and drag by a small step along ``tangent``."""
+    mesh = tool.mesh
+    normal, middle = mesh.face_normals[face], mesh.barycenters[face]
+    eye = middle + 3 * normal
+    assert tool.press(eye, middle - eye, shift=shift)
+    target = middle + 0.02 * tangent
+    assert tool.move(eye, target - eye)
+    tool.release()
+
+
+def _direction_at(tool, face):
+    """The field's direction at a face as an extrinsic unit vector (one of its N)."""
+    return tool.bundle.to_extrinsic(np.array([face]), tool.field_raw()[face:face + 1, 0])[0]
+
+
+def test_the_edit_tool_sets_directions_by_dragging_and_adds_removes_and_softens(extension, core):
+    ob, poly, tool = _edit_tool(extension, core)
+    stored = [a for a in ob.data.attributes if a.name.startswith("directional_field")]
+    before = [np.array([v.vector[:] for v in a.data]) for a in stored]
+    mesh = tool.mesh
+    f, g = 100, 700
+    tangent = mesh.V[mesh.F[f, 1]] - mesh.V[mesh.F[f, 0]]
+    tangent /= np.linalg.norm(tangent)
+    _drag(tool, f, tangent)
+    # the field at f runs along the drag, up to its symmetry (a quarter turn for N = 4)
+    d = _direction_at(tool, f)
+    angle = np.arctan2(np.dot(np.cross(tangent, d), mesh.face_normals[f]), np.dot(tangent, d))
+    assert abs(np.angle(np.exp(4j * angle))) < 1e-6
+    assert tool.session.constraints[0].tolist() == [f]
+    _drag(tool, g, np.cross(mesh.face_normals[g], [0, 0, 1.0]) / np.linalg.norm(np.cross(mesh.face_normals[g], [0, 0, 1])),
+          shift=True)
+    assert tool.session.constraints[0].tolist() == sorted([f, g])  # Shift adds
+    tool.toggle_hard()  # the last one, g, soft now
+    weights = dict(zip(tool.session.constraints[0].tolist(), tool.session.constraints[2].tolist()))
+    assert np.isinf(weights[f]) and np.isfinite(weights[g])
+    eye = mesh.barycenters[g] + 3 * mesh.face_normals[g]
+    assert tool.press(eye, mesh.barycenters[g] - eye, ctrl=True)  # Ctrl-click: the nearest goes
+    assert tool.session.constraints[0].tolist() == [f]
+    _drag(tool, g, tangent - np.dot(tangent, mesh.face_normals[g]) * mesh.face_normals[g])  # no Shift: replaces
+    assert tool.session.constraints[0].tolist() == [g]
+    assert tool.session.factorizations <= 3
+    # the overlay's lines: N per drawn face from its middle, the constrained face's marked
+    points, constrained = extension.directional_addon.operators._overlay_segments(tool, np.eye(4))
+    assert points.dtype == np.float32 and points.shape[1] == 3 and len(points) == len(constrained)
+    assert constrained.sum() == 2 * 4 and np.allclose(points[constrained][0::2], mesh.barycenters[g], atol=1e-6)
+    # nothing written until kept: the mesh and its attributes as they were (what Esc leaves)
+    assert [np.array([v.vector[:] for v in a.data]) for a in stored][0].tobytes() == before[0].tobytes()
+    extension.directional_addon.operators.keep_edited_field(ob, tool, poly)
+    per_polygon, N = extension.directional_addon.mesh_data.load_field(ob.data)
+    first = np.unique(poly, return_index=True)[1]
+    assert N == 4 and np.allclose(per_polygon[poly[first]], tool.extrinsic()[first], atol=1e-6)
+    assert ob.data["directional_field"]["method"] == "Edited"
+
+
+def test_the_edit_tool_refuses_what_it_cannot_edit(core):
+    bpy.ops.mesh.primitive_cube_add()
+    cube = bpy.context.active_object
+    with pytest.raises(RuntimeError, match="poll"):  # no field designed yet
+        run(bpy.ops.directional.edit_field, cube)
+    assert run(bpy.ops.directional.design_field, cube) == {'FINISHED'}
+    with pytest.raises(RuntimeError, match="tool of the 3D viewport"):  # from a script: no viewport to drag in
+        run(bpy.ops.directional.edit_field, cube)

@@ -60,6 +60,7 @@ from .validity import SurfaceCheck, check_surface, surface_problems
 from .mesh_io import PolygonMesh, read_mesh, write_mesh
 from .mesh_repair import MeshRepair, repair_mesh
 from .miq import MixedIntegerField, mixed_integer_field, rosy_smoothness
+from .picking import ray_hit
 from .polyvector import PolyVectorSolver, polyvector_field
 from .polygon_groups import PolygonGroups, polygon_groups
 from .power_field import (

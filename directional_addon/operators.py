@@ -15,7 +15,7 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from . import jobs, mesh_data, results
+from . import edit_tool, jobs, mesh_data, results
 from .properties import DESIGN_METHODS, DESIGN_PROPERTIES, REMESH_PROPERTIES
 
 
@@ -667,6 +667,135 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         return {'FINISHED'}
 
 
+# ------------------------------------------------------------------ editing
+def keep_edited_field(ob, tool, triangle_polygon):
+    """Store the field a FieldEditTool made on its object's mesh (one write of the field's
+    attributes; on polygons, every polygon takes its first triangle's direction)."""
+    with mesh_data.object_mode(ob):
+        mesh_data.store_field(ob.data, tool.extrinsic(), triangle_polygon, "Edited")
+
+
+def _overlay_segments(tool, matrix):
+    """(points (2 k, 3) float32 in world space, constrained (2 k,) bool) of the edited
+    field's glyph lines, one space in so many that about 3,000 are drawn."""
+    core, bundle = tool.core, tool.bundle
+    spaces = core.glyph_spaces(bundle, sparsity=max(1.0, bundle.n_spaces / 3000))
+    spaces = np.union1d(spaces, tool.session.constraints[0])
+    raw = tool.field_raw()[spaces]
+    half = 0.4 * np.sqrt(bundle.masses.mean())
+    centers = tool.mesh.barycenters[spaces]
+    ends = [centers + 2 * half * bundle.to_extrinsic(spaces, raw[:, k]) for k in range(raw.shape[1])]
+    lines = np.stack([np.tile(centers, (raw.shape[1], 1)), np.concatenate(ends)], axis=1)  # (N k, 2, 3)
+    constrained = np.tile(np.isin(spaces, tool.session.constraints[0]), raw.shape[1])
+    world = lines.reshape(-1, 3) @ matrix[:3, :3].T + matrix[:3, 3]
+    return world.astype(np.float32), np.repeat(constrained, 2)
+
+
+def _draw_overlay(operator):
+    """The edited field's glyphs over the viewport: white, the constrained faces' orange."""
+    try:
+        import gpu
+        from gpu_extras.batch import batch_for_shader
+
+        if operator._drawn is None:
+            operator._drawn = _overlay_segments(operator._tool, np.array(operator._object.matrix_world))
+        points, constrained = operator._drawn
+        shader = gpu.shader.from_builtin('UNIFORM_COLOR')
+        gpu.state.depth_test_set('LESS_EQUAL')
+        for mask, color in ((~constrained, (1.0, 1.0, 1.0, 0.8)), (constrained, (1.0, 0.5, 0.0, 1.0))):
+            if mask.any():
+                shader.uniform_float("color", color)
+                batch_for_shader(shader, 'LINES', {"pos": points[mask]}).draw(shader)
+        gpu.state.depth_test_set('NONE')
+    except Exception:  # a drawing fault must not stop the tool: said once, then not drawn
+        traceback.print_exc()
+        operator._drawn = (np.zeros((0, 3), np.float32), np.zeros(0, bool))
+
+
+class DIRECTIONAL_OT_edit_field(_MeshOperator, bpy.types.Operator):
+    bl_idname = "directional.edit_field"
+    bl_label = "Edit Field"
+    bl_description = ("Drag on the surface to set the field's direction there, the field solved again as you "
+                      "drag (Shift: add a constraint, Ctrl-click: remove the nearest, H: soft or hard). "
+                      "Enter keeps the field, Esc restores it")
+    bl_options = {'REGISTER', 'UNDO'}
+    needs_field = True
+
+    def execute(self, context):
+        self.report({'ERROR'}, "Edit Field is a tool of the 3D viewport: start it from the sidebar or F3 there.")
+        return {'CANCELLED'}
+
+    def invoke(self, context, event):
+        if context.area is None or context.area.type != 'VIEW_3D':
+            return self.execute(context)
+        core = _core()
+        ob = context.active_object
+        try:
+            V, F, poly = mesh_data.read_mesh(ob)
+            _, N = mesh_data.load_field(ob.data)
+            self._tool = edit_tool.FieldEditTool(core, mesh_data.core_mesh(core, V, F, poly), N)
+        except Exception as error:
+            return report_failure(self, error, core)
+        self._object, self._poly, self._drawn = ob, poly, None
+        self._to_local = np.array(ob.matrix_world.inverted())
+        self._handle = bpy.types.SpaceView3D.draw_handler_add(_draw_overlay, (self,), 'WINDOW', 'POST_VIEW')
+        context.window_manager.modal_handler_add(self)
+        context.workspace.status_text_set("Edit Field: drag on the surface; Shift add, Ctrl-click remove, "
+                                          "H soft/hard, Enter keep, Esc cancel")
+        return {'RUNNING_MODAL'}
+
+    def _ray(self, context, event):
+        from bpy_extras import view3d_utils
+
+        at = (event.mouse_region_x, event.mouse_region_y)
+        origin = np.array(view3d_utils.region_2d_to_origin_3d(context.region, context.region_data, at))
+        direction = np.array(view3d_utils.region_2d_to_vector_3d(context.region, context.region_data, at))
+        M = self._to_local
+        return M[:3, :3] @ origin + M[:3, 3], M[:3, :3] @ direction
+
+    def modal(self, context, event):
+        if event.type in _NAVIGATION - {'MOUSEMOVE', 'INBETWEEN_MOUSEMOVE'}:
+            return {'PASS_THROUGH'}
+        tool, changed = self._tool, False
+        try:
+            if event.type == 'MOUSEMOVE':
+                changed = tool.move(*self._ray(context, event))
+            elif event.type == 'LEFTMOUSE' and event.value == 'PRESS':
+                if not tool.press(*self._ray(context, event), shift=event.shift, ctrl=event.ctrl):
+                    return {'RUNNING_MODAL'}
+                changed = event.ctrl
+            elif event.type == 'LEFTMOUSE' and event.value == 'RELEASE':
+                tool.release()
+            elif event.type == 'H' and event.value == 'PRESS':
+                tool.toggle_hard()
+                changed = True
+            elif event.type in {'RET', 'NUMPAD_ENTER'} and event.value == 'PRESS':
+                return self._end(context, keep=True)
+            elif event.type in {'ESC', 'RIGHTMOUSE'} and event.value == 'PRESS':
+                return self._end(context, keep=False)
+        except Exception as error:
+            self._end(context, keep=False)
+            return report_failure(self, error, _core())
+        if changed:
+            self._drawn = None
+        context.area.tag_redraw()
+        return {'RUNNING_MODAL'}
+
+    def _end(self, context, keep):
+        bpy.types.SpaceView3D.draw_handler_remove(self._handle, 'WINDOW')
+        context.workspace.status_text_set(None)
+        if context.area is not None:
+            context.area.tag_redraw()
+        if not keep:
+            self.report({'INFO'}, "Edit Field cancelled: the field is as it was.")
+            return {'CANCELLED'}
+        if self._tool.edited:
+            keep_edited_field(self._object, self._tool, self._poly)
+        spaces, _, weights = self._tool.session.constraints
+        self.report({'INFO'}, f"Edited the field: {len(spaces)} constraints ({int(np.isinf(weights).sum())} hard).")
+        return {'FINISHED'}
+
+
 # ----------------------------------------------------------------------- scalars
 SCALARS = [
     ('INDEX', "Singularity Index", "Index of every vertex (per vertex)"),
@@ -892,6 +1021,7 @@ classes = (
     DIRECTIONAL_OT_show_scalar,
     DIRECTIONAL_OT_parameterize,
     DIRECTIONAL_OT_quad_remesh,
+    DIRECTIONAL_OT_edit_field,
     DIRECTIONAL_OT_import_field,
     DIRECTIONAL_OT_import_off,
     DIRECTIONAL_OT_export_field,

@@ -59,6 +59,7 @@ class VIEW3D_PT_directional_field(_DirectionalPanel, bpy.types.Panel):
         if mesh_data.has_field(mesh):
             layout.label(text=f"Stored: {mesh[mesh_data.FIELD_PROPERTY]['N']}-field "
                               f"({mesh[mesh_data.FIELD_PROPERTY]['method']})", icon='CHECKMARK')
+            layout.operator("directional.edit_field", icon='CURVE_PATH')
 
 
 class VIEW3D_PT_directional_singularities(_DirectionalPanel, bpy.types.Panel):
