@@ -26,7 +26,7 @@ from .errors import (
 )
 from .field import CartesianField
 from .field_design import DesignedField, alignment_constraints, design_field, merge_constraints
-from .field_editing import FieldEditSession
+from .field_editing import FieldEditSession, SingularityEditSession
 from .frame_field import FrameField, frame_field
 from .field_io import (
     read_dmat,

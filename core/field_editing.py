@@ -18,6 +18,10 @@ grows past ``MOST_BORDER`` columns, or when a component of the mesh gains its fi
 constraint or loses its last (components without constraints take their globally optimal
 field, as in :func:`power_field`).
 
+:class:`SingularityEditSession` does the same for a field with prescribed singularities
+(a trivial connection, :func:`index_prescription`): moving, adding or removing one
+changes only the right-hand side of a system factorized once.
+
 Example: a constraint added and removed again leaves the field as it was
 
 >>> import numpy as np
@@ -38,6 +42,7 @@ from scipy.linalg import LinAlgError, lu_factor, lu_solve
 
 from .errors import FieldError
 from .field import CartesianField
+from .index_prescription import IndexPrescriptionSolver, singularity_cycle_indices
 from .linear_solvers import factorize
 from .power_field import _smallest_eigenvector, connection_laplacian, edge_power
 
@@ -286,3 +291,68 @@ class _Base:
         y[self.free] = x0 - X @ q
         if r:
             y[released] = q[:r]
+
+
+class SingularityEditSession:
+    """A field with prescribed singularities, moved, added or removed one at a time.
+
+    The indices of boundary loops and around handles are chosen as
+    :func:`index_prescription` chooses them; the system's factorizations (one for those
+    choices, one for the field) are made once and kept.
+
+    Parameters
+    ----------
+    bundle : TangentBundle
+        A face bundle.
+    N : int
+    vertices, index_numerators : (k,) int, optional
+        The singularities to start with.
+    """
+
+    def __init__(self, bundle, N, vertices=(), index_numerators=()):
+        self.bundle, self.N = bundle, int(N)
+        self.solver = IndexPrescriptionSolver(bundle, self.N)
+        self._singularities = {}
+        for v, k in zip(np.asarray(vertices, dtype=np.int64).ravel(), np.asarray(index_numerators).ravel()):
+            self.set(int(v), int(k))
+
+    @property
+    def factorizations(self):
+        """Sparse factorizations made so far."""
+        return len(self.solver._cache)
+
+    @property
+    def singularities(self):
+        """(vertices (k,) int64, index numerators (k,) int64), by vertex."""
+        vertices = np.array(sorted(self._singularities), dtype=np.int64)
+        return vertices, np.array([self._singularities[v] for v in vertices], dtype=np.int64)
+
+    def set(self, vertex, index_numerator):
+        """Put a singularity of index ``index_numerator / N`` at an inner vertex (0 removes it)."""
+        singularity_cycle_indices(self.bundle, self.N, [vertex], [index_numerator])  # refuses what it cannot hold
+        if index_numerator:
+            self._singularities[int(vertex)] = int(index_numerator)
+        else:
+            self._singularities.pop(int(vertex), None)
+
+    def move(self, vertex, to):
+        """Move the singularity at ``vertex`` to the inner vertex ``to``."""
+        if int(vertex) not in self._singularities:
+            raise FieldError(f"Vertex {vertex} has no singularity to move.")
+        if int(to) in self._singularities and int(to) != int(vertex):
+            raise FieldError(f"Vertex {to} has a singularity already.")
+        index = self._singularities.pop(int(vertex))
+        try:
+            self.set(to, index)
+        except FieldError:
+            self._singularities[int(vertex)] = index
+            raise
+
+    def field(self):
+        """IndexPrescription of the singularities now (its field, rotations, indices)."""
+        vertices, numerators = self.singularities
+        k = singularity_cycle_indices(self.bundle, self.N, vertices, numerators)
+        free = np.zeros(self.bundle.n_cycles, dtype=bool)
+        free[self.bundle.boundary_cycle_rows] = True
+        free[self.bundle.generator_cycle_rows] = True
+        return self.solver.solve(k, free)

@@ -167,3 +167,27 @@ def test_an_edit_costs_one_solve_at_most():
     session.set(5, np.exp(1j * np.pi / 8))  # a base constraint's direction: the base rows' solution anew
     session.field()
     assert session.solves == solves + 2 and session.factorizations == 1
+
+
+def test_moving_singularities_gives_exactly_the_indices_asked_without_refactorizing():
+    mesh = load_mesh("bumpy.off")
+    bundle = core.FaceTangentBundle(mesh)
+    vertices = [10, 300, 700, 1100, 40, 500, 900, 1200]
+    session = core.SingularityEditSession(bundle, 4, vertices, np.ones(8, dtype=int))
+    session.field()
+    made = session.factorizations
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        at = int(rng.choice(session.singularities[0]))
+        to = int(rng.choice(np.setdiff1d(np.arange(mesh.n_vertices), session.singularities[0])))
+        session.move(at, to)
+        result = session.field()
+        # the field's own singularities, found independently by principal matching
+        matched = core.principal_matching(result.field)
+        found = dict(zip(matched.sing_local_cycles.tolist(), matched.sing_indices.tolist()))
+        assert found == dict(zip(*(a.tolist() for a in session.singularities)))
+        fresh = core.index_prescription(bundle, 4, *session.singularities)
+        assert np.allclose(result.field.raw, fresh.field.raw, atol=1e-9)
+    assert session.factorizations == made
+    with pytest.raises(core.FieldError, match="no singularity to move"):
+        session.move(2, 3)
