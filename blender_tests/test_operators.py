@@ -1130,3 +1130,35 @@ def test_the_edit_tool_refuses_what_it_cannot_edit(core):
     assert run(bpy.ops.directional.design_field, cube) == {'FINISHED'}
     with pytest.raises(RuntimeError, match="tool of the 3D viewport"):  # from a script: no viewport to drag in
         run(bpy.ops.directional.edit_field, cube)
+
+
+def test_the_edit_tool_drags_prescribed_singularities_from_vertex_to_vertex(extension, core):
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
+    ob = bpy.context.active_object
+    V, F, poly = arrays(ob)
+    picks = [int(np.argmax(V[:, 0])), int(np.argmin(V[:, 0])), int(np.argmax(V[:, 1])), int(np.argmin(V[:, 1]))]
+    select = np.zeros(len(V), bool)
+    select[picks] = True
+    ob.data.vertices.foreach_set("select", select)
+    assert run(bpy.ops.directional.prescribe_singularity, ob, action='SET', index=2) == {'FINISHED'}
+    assert run(bpy.ops.directional.design_field, ob, method='INDEX_PRESCRIPTION', N=4) == {'FINISHED'}
+    mesh = core.TriMesh(V, F)
+    tool = extension.directional_addon.edit_tool.FieldEditTool(core, mesh, 4, (np.array(sorted(picks)),
+                                                                                np.full(4, 2)))
+    start = picks[0]
+    # a neighbour of the picked singularity, on the sphere's surface
+    neighbour = int(next(v for v in mesh.EV[np.any(mesh.EV == start, axis=1)].ravel() if v != start))
+    eye = V[start] * 3
+    assert tool.press(eye, V[start] - eye)
+    target = V[neighbour] + 0.01 * (V[neighbour] - V[start])  # just past it, on its faces
+    tool.move(eye, target - eye)
+    tool.release()
+    vertices, numerators = tool.singular.singularities
+    assert neighbour in vertices and start not in vertices and set(numerators) == {2} and tool.edited
+    found = core.principal_matching(core.CartesianField.from_raw(tool.bundle, tool.field_raw()))
+    assert sorted(found.sing_local_cycles.tolist()) == sorted(vertices.tolist())
+    extension.directional_addon.operators.keep_edited_field(ob, tool, poly)
+    prescribed = np.empty(len(V), np.int32)
+    ob.data.attributes["directional_prescribed"].data.foreach_get("value", prescribed)
+    assert prescribed[neighbour] == 2 and prescribed[start] == 0
+    assert tool.singular.factorizations <= 2

@@ -7,6 +7,10 @@ under it; dragging sets that face's direction to the drag's projection onto the 
 plane; without Shift the new constraint replaces the others, with Shift it is added;
 Ctrl-click removes the constraint nearest to the click; ``toggle_hard`` makes the last
 constraint soft, or hard again.
+
+A field of prescribed singularities (a trivial connection) is edited by its
+singularities instead: a click near one picks it up, and it follows the mouse from vertex
+to vertex, the field solved again at each.
 """
 
 import numpy as np
@@ -23,10 +27,13 @@ class FieldEditTool:
     N : int
     """
 
-    def __init__(self, core, mesh, N):
+    def __init__(self, core, mesh, N, singularities=None):
         self.core, self.mesh = core, mesh
         self.bundle = core.FaceTangentBundle(mesh)
         self.session = core.FieldEditSession(self.bundle, N)
+        self.singular = None if singularities is None else core.SingularityEditSession(self.bundle, N, *singularities)
+        self._moved = False  # a singularity moved
+        self._carried = None  # the singular vertex being dragged
         self.hard = True
         self.hover_face = -1
         self._drag = None  # (face, point on it where the drag started)
@@ -35,8 +42,9 @@ class FieldEditTool:
 
     @property
     def edited(self):
-        """Whether any constraint was set (the field is then the session's)."""
-        return bool(self.session.constraints[0].size)
+        """Whether any constraint was set, or any singularity moved (the field is then
+        the session's)."""
+        return self._moved if self.singular is not None else bool(self.session.constraints[0].size)
 
     def hover(self, origin, direction):
         """The face under a ray (-1 for none), remembered for drawing."""
@@ -49,6 +57,13 @@ class FieldEditTool:
         face, point = self.core.ray_hit(self.mesh, origin, direction)
         if face < 0:
             return False
+        if self.singular is not None:
+            vertices = self.singular.singularities[0]
+            if vertices.size:
+                distance = np.linalg.norm(self.mesh.V[vertices] - point, axis=1)
+                reach = 3 * np.sqrt(self.mesh.face_areas.mean())
+                self._carried = int(vertices[np.argmin(distance)]) if distance.min() <= reach else None
+            return True
         spaces = self.session.constraints[0]
         if ctrl:
             if spaces.size:
@@ -65,7 +80,10 @@ class FieldEditTool:
         return True
 
     def move(self, origin, direction):
-        """The mouse moved: while dragging, the dragged face's direction follows it."""
+        """The mouse moved: while dragging, the dragged face's direction (or the carried
+        singularity) follows it."""
+        if self._carried is not None:
+            return self._carry(origin, direction)
         if self._drag is None:
             self.hover(origin, direction)
             return False
@@ -83,9 +101,22 @@ class FieldEditTool:
         self._last, self._field = face, None
         return True
 
+    def _carry(self, origin, direction):
+        face, point = self.core.ray_hit(self.mesh, origin, direction)
+        if face < 0:
+            return False
+        corners = self.mesh.F[face]
+        to = int(corners[np.argmin(np.linalg.norm(self.mesh.V[corners] - point, axis=1))])
+        taken = set(self.singular.singularities[0].tolist()) - {self._carried}
+        if to == self._carried or to in taken or self.mesh.is_boundary_vertex[to]:
+            return False
+        self.singular.move(self._carried, to)
+        self._carried, self._moved, self._field = to, True, None
+        return True
+
     def release(self):
         """The drag ends."""
-        self._drag = None
+        self._drag = self._carried = None
 
     def toggle_hard(self):
         """Make new constraints, and the one edited last, soft (or hard again)."""
@@ -99,7 +130,7 @@ class FieldEditTool:
     def field_raw(self):
         """(nF, N) complex128 the field's unit vectors for the constraints now."""
         if self._field is None:
-            raw = self.session.field().raw
+            raw = (self.singular.field().field if self.singular is not None else self.session.field()).raw
             self._field = raw / np.maximum(np.abs(raw), 1e-300)
         return self._field
 

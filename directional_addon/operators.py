@@ -670,9 +670,17 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
 # ------------------------------------------------------------------ editing
 def keep_edited_field(ob, tool, triangle_polygon):
     """Store the field a FieldEditTool made on its object's mesh (one write of the field's
-    attributes; on polygons, every polygon takes its first triangle's direction)."""
+    attributes, and of the prescribed singularities where it moved them; on polygons,
+    every polygon takes its first triangle's direction)."""
     with mesh_data.object_mode(ob):
-        mesh_data.store_field(ob.data, tool.extrinsic(), triangle_polygon, "Edited")
+        if tool.singular is not None:
+            prescribed = np.zeros(len(ob.data.vertices), dtype=np.int32)
+            vertices, numerators = tool.singular.singularities
+            prescribed[vertices] = numerators
+            results.set_point_attribute(ob.data, mesh_data.PRESCRIBED, 'INT', prescribed)
+            mesh_data.store_field(ob.data, tool.extrinsic(), triangle_polygon, "Prescribed Singularities")
+        else:
+            mesh_data.store_field(ob.data, tool.extrinsic(), triangle_polygon, "Edited")
 
 
 def _overlay_segments(tool, matrix):
@@ -716,8 +724,9 @@ class DIRECTIONAL_OT_edit_field(_MeshOperator, bpy.types.Operator):
     bl_idname = "directional.edit_field"
     bl_label = "Edit Field"
     bl_description = ("Drag on the surface to set the field's direction there, the field solved again as you "
-                      "drag (Shift: add a constraint, Ctrl-click: remove the nearest, H: soft or hard). "
-                      "Enter keeps the field, Esc restores it")
+                      "drag (Shift: add a constraint, Ctrl-click: remove the nearest, H: soft or hard); on a "
+                      "field of prescribed singularities, drag a singularity to another vertex. Enter keeps the "
+                      "field, Esc restores it")
     bl_options = {'REGISTER', 'UNDO'}
     needs_field = True
 
@@ -733,7 +742,12 @@ class DIRECTIONAL_OT_edit_field(_MeshOperator, bpy.types.Operator):
         try:
             V, F, poly = mesh_data.read_mesh(ob)
             _, N = mesh_data.load_field(ob.data)
-            self._tool = edit_tool.FieldEditTool(core, mesh_data.core_mesh(core, V, F, poly), N)
+            singularities = None
+            prescribed = mesh_data.prescribed_indices(ob.data)
+            if ob.data[mesh_data.FIELD_PROPERTY]["method"] == "Prescribed Singularities" and prescribed.any():
+                vertices = np.flatnonzero(prescribed)
+                singularities = (vertices, prescribed[vertices])
+            self._tool = edit_tool.FieldEditTool(core, mesh_data.core_mesh(core, V, F, poly), N, singularities)
         except Exception as error:
             return report_failure(self, error, core)
         self._object, self._poly, self._drawn = ob, poly, None
@@ -791,6 +805,9 @@ class DIRECTIONAL_OT_edit_field(_MeshOperator, bpy.types.Operator):
             return {'CANCELLED'}
         if self._tool.edited:
             keep_edited_field(self._object, self._tool, self._poly)
+        if self._tool.singular is not None:
+            self.report({'INFO'}, f"Edited the field: {len(self._tool.singular.singularities[0])} singularities.")
+            return {'FINISHED'}
         spaces, _, weights = self._tool.session.constraints
         self.report({'INFO'}, f"Edited the field: {len(spaces)} constraints ({int(np.isinf(weights).sum())} hard).")
         return {'FINISHED'}
