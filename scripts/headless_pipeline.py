@@ -10,10 +10,11 @@ extension zip into a throwaway Blender user folder first:
     python scripts/headless_pipeline.py -- --install dist/directional_fields-0.1.0-py311-linux_x64.zip
 
 Steps: design a field (aligned to sharp edges and boundaries), mark its
-singularities, draw glyphs, trace streamlines, colour by curl, integrate a seamless UV
-layer, make a quad mesh, save a .blend, render preview images (Cycles, CPU: the field,
-a checker texture through the seamless UVs, the quad mesh) and print a summary with
-the time of every stage and the quad mesh's quality.
+singularities, draw glyphs, trace streamlines, colour by singularity index, integrate a
+seamless UV layer, make a quad mesh, render preview images (Cycles, CPU: the field,
+a checker texture through the seamless UVs, the quad mesh), save a .blend of the scene
+as the previews show it, and print a summary with the time of every stage and the quad
+mesh's quality.
 Options: --subdivisions for Suzanne, --N, --samples, --resolution, --no-render.
 """
 
@@ -70,8 +71,8 @@ def suzanne(levels):
     return ob
 
 
-def attribute_material(name, attribute, strength=1.0):
-    """A material showing a colour attribute (glyphs, markers, scalar views)."""
+def attribute_material(name, attribute, glow=0.0):
+    """A material showing a colour attribute (glyphs, markers), glowing in it by ``glow``."""
     mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
     mat.use_nodes = True
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
@@ -81,7 +82,21 @@ def attribute_material(name, attribute, strength=1.0):
     shader = nodes.new("ShaderNodeBsdfPrincipled")
     out = nodes.new("ShaderNodeOutputMaterial")
     links.new(attr.outputs["Color"], shader.inputs["Base Color"])
+    if glow:
+        emission = "Emission Color" if "Emission Color" in shader.inputs else "Emission"
+        links.new(attr.outputs["Color"], shader.inputs[emission])
+        shader.inputs["Emission Strength"].default_value = glow
     links.new(shader.outputs[0], out.inputs["Surface"])
+    return mat
+
+
+def plain_material(name, rgb):
+    """A matte material of one colour."""
+    mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    mat.use_nodes = True
+    bsdf = mat.node_tree.nodes["Principled BSDF"]
+    bsdf.inputs["Base Color"].default_value = tuple(rgb) + (1.0,)
+    bsdf.inputs["Roughness"].default_value = 0.8
     return mat
 
 
@@ -129,13 +144,23 @@ def frame_camera(ob, resolution):
 
 
 def render(path, samples):
+    """Render the scene to a PNG with Cycles on the CPU, its per-sample log kept off the
+    terminal."""
     scene = bpy.context.scene
     scene.render.engine = 'CYCLES'
     scene.cycles.device = 'CPU'
     scene.cycles.samples = samples
     scene.render.image_settings.file_format = 'PNG'
     scene.render.filepath = path
-    bpy.ops.render.render(write_still=True)
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(os.devnull, "w") as quiet:
+        os.dup2(quiet.fileno(), 1)
+        try:
+            bpy.ops.render.render(write_still=True)
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 def main():
@@ -169,28 +194,34 @@ def main():
     stage("glyphs")
     operator("trace_streamlines", ob, seeds=300)
     stage("streamlines")
-    operator("show_scalar", ob, quantity='CURL')
-    stage("curl colours")
+    operator("show_scalar", ob, quantity='INDEX')
+    stage("singularity colours")
     operator("parameterize", ob, spacing=2.5)
     stage("seamless UV layer")
     operator("quad_remesh", ob, target_faces=args.quads, use_modifiers=False)
     stage("quad remesh")
 
     os.makedirs(args.output, exist_ok=True)
-    blend = os.path.abspath(os.path.join(args.output, "directional_pipeline.blend"))
-    bpy.ops.wm.save_as_mainfile(filepath=blend)
-    stage("save the .blend")
+    # the scene as the previews show it, saved with it: the glyphs glowing in their
+    # directions' colours and the singularity markers in theirs over a dark surface, the
+    # seamless UV layer the active one
+    results = {o.get("directional_kind"): o for o in bpy.data.objects if o.get("directional_source") == ob}
+    results["glyphs"].data.materials.append(attribute_material("Directional Glyphs", "Color", glow=1.5))
+    if results.get("singularities") is not None:
+        results["singularities"].data.materials.append(attribute_material("Directional Markers", "Color", glow=1.0))
+    ob.data.materials.clear()
+    ob.data.materials.append(plain_material("Directional Surface", (0.12, 0.12, 0.14)))
+    seamless = ob.data.uv_layers.get("Directional Seamless")
+    if seamless is not None:
+        ob.data.uv_layers.active = seamless
+        seamless.active_render = True
+    frame_camera(ob, args.resolution)
 
     images = []
     if not args.no_render:
-        results = {o.get("directional_kind"): o for o in bpy.data.objects if o.get("directional_source") == ob}
         results["quad_remesh"].hide_render = True
-        results["glyphs"].data.materials.append(attribute_material("Directional Glyphs", "Color"))
-        if results.get("singularities") is not None:
-            results["singularities"].data.materials.append(attribute_material("Directional Markers", "Color"))
-        ob.data.materials.clear()
-        ob.data.materials.append(attribute_material("Directional Surface", "directional_curl"))
-        frame_camera(ob, args.resolution)
+        if results.get("streamlines") is not None:
+            results["streamlines"].hide_render = True  # over the glyphs they hide both
         path = os.path.abspath(os.path.join(args.output, "preview_field.png"))
         render(path, args.samples)
         images.append(path)
@@ -220,7 +251,15 @@ def main():
         images.append(path)
         quads.modifiers.remove(wire)
         ob.hide_render = False
+        for kind in ("glyphs", "singularities"):
+            if results.get(kind) is not None:
+                results[kind].hide_render = False
+        ob.data.materials.clear()
+        ob.data.materials.append(bpy.data.materials["Directional Surface"])
         stage("render the previews")
+    blend = os.path.abspath(os.path.join(args.output, "directional_pipeline.blend"))
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    stage("save the .blend")
 
     me = ob.data
     markers = [o for o in bpy.data.objects if o.get("directional_source") == ob
