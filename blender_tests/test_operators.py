@@ -1113,6 +1113,9 @@ def test_the_edit_tool_sets_directions_by_dragging_and_adds_removes_and_softens(
     points, constrained = extension.directional_addon.operators._overlay_segments(tool, np.eye(4))
     assert points.dtype == np.float32 and points.shape[1] == 3 and len(points) == len(constrained)
     assert constrained.sum() == 2 * 4 and np.allclose(points[constrained][0::2], mesh.barycenters[g], atol=1e-6)
+    assert tool.hover(mesh.barycenters[f] + 3 * mesh.face_normals[f], -mesh.face_normals[f]) == f
+    hovered, _ = extension.directional_addon.operators._overlay_segments(tool, np.eye(4), [tool.hover_face])
+    assert len(hovered) == 2 * 4 and np.allclose(hovered[0::2], mesh.barycenters[f], atol=1e-6)
     # nothing written until kept: the mesh and its attributes as they were (what Esc leaves)
     assert [np.array([v.vector[:] for v in a.data]) for a in stored][0].tobytes() == before[0].tobytes()
     extension.directional_addon.operators.keep_edited_field(ob, tool, poly)

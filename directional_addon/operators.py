@@ -683,12 +683,15 @@ def keep_edited_field(ob, tool, triangle_polygon):
             mesh_data.store_field(ob.data, tool.extrinsic(), triangle_polygon, "Edited")
 
 
-def _overlay_segments(tool, matrix):
+def _overlay_segments(tool, matrix, spaces=None):
     """(points (2 k, 3) float32 in world space, constrained (2 k,) bool) of the edited
-    field's glyph lines, one space in so many that about 3,000 are drawn."""
+    field's glyph lines: of ``spaces``, or of one space in so many that about 3,000 are
+    drawn, and the constrained ones."""
     core, bundle = tool.core, tool.bundle
-    spaces = core.glyph_spaces(bundle, sparsity=max(1.0, bundle.n_spaces / 3000))
-    spaces = np.union1d(spaces, tool.session.constraints[0])
+    if spaces is None:
+        spaces = core.glyph_spaces(bundle, sparsity=max(1.0, bundle.n_spaces / 3000))
+        spaces = np.union1d(spaces, tool.session.constraints[0])
+    spaces = np.asarray(spaces, dtype=np.int64)
     raw = tool.field_raw()[spaces]
     half = 0.4 * np.sqrt(bundle.masses.mean())
     centers = tool.mesh.barycenters[spaces]
@@ -700,7 +703,8 @@ def _overlay_segments(tool, matrix):
 
 
 def _draw_overlay(operator):
-    """The edited field's glyphs over the viewport: white, the constrained faces' orange."""
+    """The edited field's glyphs over the viewport: white, the constrained faces' orange,
+    the face under the mouse yellow."""
     try:
         import gpu
         from gpu_extras.batch import batch_for_shader
@@ -708,12 +712,16 @@ def _draw_overlay(operator):
         if operator._drawn is None:
             operator._drawn = _overlay_segments(operator._tool, np.array(operator._object.matrix_world))
         points, constrained = operator._drawn
+        tool = operator._tool
+        hovered = (_overlay_segments(tool, np.array(operator._object.matrix_world), [tool.hover_face])[0]
+                   if tool.hover_face >= 0 else np.zeros((0, 3), np.float32))
         shader = gpu.shader.from_builtin('UNIFORM_COLOR')
         gpu.state.depth_test_set('LESS_EQUAL')
-        for mask, color in ((~constrained, (1.0, 1.0, 1.0, 0.8)), (constrained, (1.0, 0.5, 0.0, 1.0))):
-            if mask.any():
+        for lines, color in ((points[~constrained], (1.0, 1.0, 1.0, 0.8)), (points[constrained], (1.0, 0.5, 0.0, 1.0)),
+                             (hovered, (1.0, 1.0, 0.0, 1.0))):
+            if len(lines):
                 shader.uniform_float("color", color)
-                batch_for_shader(shader, 'LINES', {"pos": points[mask]}).draw(shader)
+                batch_for_shader(shader, 'LINES', {"pos": lines}).draw(shader)
         gpu.state.depth_test_set('NONE')
     except Exception:  # a drawing fault must not stop the tool: said once, then not drawn
         traceback.print_exc()
