@@ -200,6 +200,9 @@ class _Base:
                 self.base_weight[s] = w
         self.L = L
         self.coupling = L[self.free][:, self.fixed].tocsc()
+        # the values the base rows are solved for: every base-fixed space's, a released
+        # one's as it was last fixed (the border then takes its column back out)
+        self.fixed_values = np.array([constraints[s][0] for s in self.fixed], dtype=np.complex128)
         A = L[self.free][:, self.free] + sp.diags(self.base_weight[self.free])
         self.lu = factorize(A.tocsc()) if self.free.size else None
         self.border = {}  # space -> its border column solved with the base, A^-1 w
@@ -246,15 +249,18 @@ class _Base:
         spaces = sorted(self.border)
         released = [s for s in spaces if self.border[s][0] == "released"]
         bordered = [s for s in spaces if self.border[s][0] == "bordered"]
-        still_fixed = self.fixed[~np.isin(self.fixed, released)]
+        is_released = np.isin(self.fixed, released)
+        still_fixed = self.fixed[~is_released]
+        self.fixed_values[~is_released] = target[still_fixed]
         # right-hand side of the base rows: the fixed values, and the base soft pulls
-        fixed_values = np.where(np.isin(self.fixed, released), 0.0, target[self.fixed])
-        rhs = -(self.coupling @ fixed_values) + self.base_weight[self.free] * target[self.free]
+        rhs = -(self.coupling @ self.fixed_values) + self.base_weight[self.free] * target[self.free]
         if self._rhs is None or not np.array_equal(rhs, self._rhs):  # else edits off the base: no solve
             self._rhs = rhs
             self._x0 = self.lu.solve(rhs) if self.lu is not None else np.zeros(0, dtype=np.complex128)
             session.solves += self.lu is not None
-        x0 = self._x0
+        x0 = self._x0.copy()
+        for s, value in zip(self.fixed[is_released], self.fixed_values[is_released]):
+            x0 += value * self.border[s][1]  # its column back out of the right-hand side
         y[still_fixed] = target[still_fixed]
         if not spaces:
             y[self.free] = x0

@@ -191,3 +191,16 @@ def test_moving_singularities_gives_exactly_the_indices_asked_without_refactoriz
     assert session.factorizations == made
     with pytest.raises(core.FieldError, match="no singularity to move"):
         session.move(2, 3)
+
+
+def test_removing_a_base_constraint_costs_one_solve():
+    bundle = core.FaceTangentBundle(load_mesh("bumpy.off"))
+    session = core.FieldEditSession(bundle, 4)
+    for s, z in zip([5, 600, 1500], _directions(3, 8)):
+        session.set(s, z)
+    session.field()
+    solves = session.solves
+    session.remove(600)  # base-fixed: its Laplacian column borders the base
+    field = session.field().data
+    assert session.solves == solves + 1
+    assert np.allclose(field, _fresh(bundle, {5: _directions(3, 8)[0], 1500: _directions(3, 8)[2]}), atol=1e-9)
