@@ -369,17 +369,24 @@ def test_operators_refuse_what_they_cannot_work_on():
         run(bpy.ops.directional.show_glyphs, cube)
 
 
-def test_prescribed_singularities_are_what_the_field_gets(core):
+def _sphere_with_prescribed_cones():
+    """A UV sphere whose field has four singularities of index +2/4 prescribed (8/4 = N chi)
+    at the ends of its x and y axes: (object, the vertices, the selection array)."""
     bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
     ob = bpy.context.active_object
-    V, T, P = arrays(ob)
-    # four vertices at the ends of the x and y axes, index +2/4 each: 8/4 = N chi
+    V, _, _ = arrays(ob)
     picks = [int(np.argmax(V[:, 0])), int(np.argmin(V[:, 0])), int(np.argmax(V[:, 1])), int(np.argmin(V[:, 1]))]
     select = np.zeros(len(V), bool)
     select[picks] = True
     ob.data.vertices.foreach_set("select", select)
     assert run(bpy.ops.directional.prescribe_singularity, ob, action='SET', index=2) == {'FINISHED'}
     assert run(bpy.ops.directional.design_field, ob, method='INDEX_PRESCRIPTION', N=4) == {'FINISHED'}
+    return ob, picks, select
+
+
+def test_prescribed_singularities_are_what_the_field_gets(core):
+    ob, picks, select = _sphere_with_prescribed_cones()
+    V, T, P = arrays(ob)
     assert run(bpy.ops.directional.show_singularities, ob) == {'FINISHED'}
     got = np.empty(len(V), np.int32)
     ob.data.attributes["directional_singularity"].data.foreach_get("value", got)
@@ -1136,15 +1143,8 @@ def test_the_edit_tool_refuses_what_it_cannot_edit(core):
 
 
 def test_the_edit_tool_drags_prescribed_singularities_from_vertex_to_vertex(extension, core):
-    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16)
-    ob = bpy.context.active_object
+    ob, picks, _ = _sphere_with_prescribed_cones()
     V, F, poly = arrays(ob)
-    picks = [int(np.argmax(V[:, 0])), int(np.argmin(V[:, 0])), int(np.argmax(V[:, 1])), int(np.argmin(V[:, 1]))]
-    select = np.zeros(len(V), bool)
-    select[picks] = True
-    ob.data.vertices.foreach_set("select", select)
-    assert run(bpy.ops.directional.prescribe_singularity, ob, action='SET', index=2) == {'FINISHED'}
-    assert run(bpy.ops.directional.design_field, ob, method='INDEX_PRESCRIPTION', N=4) == {'FINISHED'}
     mesh = core.TriMesh(V, F)
     tool = extension.directional_addon.edit_tool.FieldEditTool(core, mesh, 4, (np.array(sorted(picks)),
                                                                                 np.full(4, 2)))
