@@ -37,7 +37,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from .errors import MeshError
-from .trimesh import _DEGENERATE_RATIO, TriMesh, refuse_overflowing
+from .trimesh import TriMesh, flat_faces, refuse_overflowing
 
 
 @dataclass
@@ -120,7 +120,7 @@ def repair_mesh(V, F, smallest_part=1e-3):
     finite = np.all(np.isfinite(V), axis=1)
     remove(~np.all(finite[F], axis=1), "at vertices with NaN or infinite coordinates")
     remove((F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 2] == F[:, 0]), "that use a vertex twice")
-    remove(~_has_area(V, F), "of zero area")
+    remove(flat_faces(V, F), "of zero area")
     remove(_repeats(F), "that repeat another face")
     if not len(F):
         raise MeshError("Nothing is left of the mesh after removing its invalid faces: " + "; ".join(changes) + ".")
@@ -172,13 +172,6 @@ def repair_mesh(V, F, smallest_part=1e-3):
     vertex_origin = V_origin[used]
     mesh = TriMesh(V[vertex_origin], index[F])
     return MeshRepair(mesh, origin, vertex_origin, flip, changes)
-
-
-def _has_area(V, F):
-    e0, e1, e2 = V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 1]]
-    double_area = _double_areas(V, F)
-    longest = np.max(np.stack([np.einsum("ij,ij->i", e, e) for e in (e0, e1, e2)], axis=1), axis=1)
-    return double_area > _DEGENERATE_RATIO * longest
 
 
 def _repeats(F):

@@ -52,6 +52,15 @@ _DEGENERATE_RATIO = 1e-12
 _LARGEST_COORDINATE = 1e75  # to the fourth power (products of areas in the solvers) it still fits a float64
 
 
+def flat_faces(V, F):
+    """(nF,) bool: triangles ((nF, 3) int64 into (nV, 3) float64) too flat to have a
+    tangent plane (see ``_DEGENERATE_RATIO``), coincident corners included."""
+    e0, e1, e2 = V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 1]]
+    double_area = np.linalg.norm(np.cross(e0, e1), axis=1)
+    longest = np.max(np.stack([np.einsum("ij,ij->i", e, e) for e in (e0, e1, e2)], axis=1), axis=1)
+    return ~(double_area > _DEGENERATE_RATIO * longest)
+
+
 def refuse_overflowing(V):
     """Raise MeshError for vertex coordinates ((n, 3) float64) too large for areas."""
     largest = np.abs(V[np.isfinite(V)]).max(initial=0.0)
@@ -171,14 +180,7 @@ class TriMesh(TriangleSearch):
                 "Faces {faces} use the same vertex twice; remove them "
                 "(in Blender: Mesh > Clean Up > Degenerate Dissolve).", faces=repeated
             )
-        e0 = V[F[:, 1]] - V[F[:, 0]]
-        e1 = V[F[:, 2]] - V[F[:, 0]]
-        e2 = V[F[:, 2]] - V[F[:, 1]]
-        double_area = np.linalg.norm(np.cross(e0, e1), axis=1)
-        longest = np.max(
-            np.stack([np.einsum("ij,ij->i", e, e) for e in (e0, e1, e2)], axis=1), axis=1
-        )
-        flat = np.flatnonzero(~(double_area > _DEGENERATE_RATIO * longest))
+        flat = np.flatnonzero(flat_faces(V, F))
         if flat.size:
             raise DegenerateFaceError(
                 "Faces {faces} have zero area (collinear or coincident "
