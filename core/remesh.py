@@ -356,18 +356,37 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
                        adaptive=adaptive, chord_tolerance=chord_tolerance, fit_surface=fit_surface,
                        injective=injective, relax_field=relax_field, tuning=tuning)
         V, faces, parts_pure, notes = _remesh_parts_alone(mesh, V, faces, check, spacing, feature_edges, options)
-        all_quads = all(len(f) == 4 for f in faces)
-        if len(check.bad_parts) == mesh.n_components:  # nothing is left of the first remesh
-            pure_quad = parts_pure and all_quads
-            message = (f"{len(faces)} quads." if all_quads else
-                       f"Quad-dominant: {100 * np.mean([len(f) == 4 for f in faces]):.1f}% of {len(faces)} faces "
-                       "are quads.") + unsimplified
-        pure_quad = pure_quad and parts_pure and all_quads
+        quads = float(np.mean([len(f) == 4 for f in faces]))
+        redone_all = len(check.bad_parts) == mesh.n_components  # nothing is left of the first remesh
+        if redone_all:
+            message = (f"{len(faces)} quads." if quads == 1.0 else
+                       f"Quad-dominant: {100 * quads:.1f}% of {len(faces)} faces are quads.") + unsimplified
+        pure_quad = (pure_quad or redone_all) and parts_pure and quads == 1.0
         message += " " + " ".join(notes)
         check = check_surface(mesh, V, faces)
     if check.problems:
         message += " The result is not a valid surface of the input's shape: " + "; ".join(check.problems) + "."
     return QuadRemesh(V, faces, pure_quad and check.valid, check.valid, message, int(len(field.sing_indices)), times)
+
+
+def _remesh_part(part, used, mesh, spacing, feature_edges, options):
+    """A valid quad_remesh of one part of the input (a TriMesh of the input vertices
+    ``used``) with quads of ``spacing`` or, at each of two more tries, 4x more of them;
+    None where none is valid."""
+    features = None
+    if feature_edges is not None:
+        key = lambda EV: np.minimum(*EV.T) * mesh.n_vertices + np.maximum(*EV.T)  # noqa: E731
+        features = np.isin(key(used[part.EV]), key(mesh.EV[np.asarray(feature_edges, dtype=bool)]))
+    quads = max(int(round(part.face_areas.sum() / spacing ** 2)), 12 * (1 + part.genus))
+    for _ in range(3):
+        try:
+            result = quad_remesh(part, quads, feature_edges=features, **options)
+        except DirectionalError:  # too small or thin for any quads
+            return None
+        if result.valid:
+            return result
+        quads *= 4
+    return None
 
 
 _MOST_PARTS_ALONE = 16
@@ -393,50 +412,29 @@ def _remesh_parts_alone(mesh, V, faces, check, spacing, feature_edges, options):
     count = len(V)
     area = np.bincount(mesh.face_component, mesh.face_areas, mesh.n_components)
     bad = check.bad_parts[np.argsort(-area[check.bad_parts], kind="stable")]
-    for c in bad[_MOST_PARTS_ALONE:]:  # a soup of many parts: past the largest, each as it is
-        faces_c = np.flatnonzero(mesh.face_component == c)
-        used = np.unique(mesh.F[faces_c])
-        pieces.append(mesh.V[used])
-        index = np.full(mesh.n_vertices, -1, dtype=np.int64)
-        index[used] = count + np.arange(len(used))
-        polygons += list(index[mesh.F[faces_c]])
-        count += len(used)
-    if len(bad) > _MOST_PARTS_ALONE:
-        pure = False
-        notes.append(f"{len(bad) - _MOST_PARTS_ALONE} more parts of the input are kept as their own triangles.")
-    for c in bad[:_MOST_PARTS_ALONE]:
+    for rank, c in enumerate(bad):
         faces_c = np.flatnonzero(mesh.face_component == c)
         used = np.unique(mesh.F[faces_c])
         index = np.full(mesh.n_vertices, -1, dtype=np.int64)
         index[used] = np.arange(len(used))
-        part = TriMesh(mesh.V[used], index[mesh.F[faces_c]])
-        features = None
-        if feature_edges is not None:
-            key = lambda EV: np.minimum(*EV.T) * mesh.n_vertices + np.maximum(*EV.T)  # noqa: E731
-            features = np.isin(key(used[part.EV]), key(mesh.EV[np.asarray(feature_edges, dtype=bool)]))
-        quads = max(int(round(part.face_areas.sum() / spacing ** 2)), 12 * (1 + part.genus))
+        part_V, part_faces = mesh.V[used], list(index[mesh.F[faces_c]])  # its own triangles, unless remeshed
         result = None
-        for _ in range(3):
-            try:
-                result = quad_remesh(part, quads, feature_edges=features, **options)
-            except DirectionalError:  # too small or thin for any quads
-                break
-            if result.valid:
-                break
-            quads *= 4
-        if result is not None and result.valid:
-            part_V, part_faces = result.V, result.faces
-            pure = pure and result.pure_quad
-            notes.append(f"Part {c} of the input ({len(faces_c)} triangles) was remeshed on its own with "
-                         f"{len(part_faces)} faces.")
-        else:
-            part_V, part_faces = part.V, list(part.F)
-            pure = False
-            notes.append(f"Part {c} of the input ({len(faces_c)} triangles) is kept as its own triangles: no "
-                         "valid quad mesh of it was found.")
+        if rank < _MOST_PARTS_ALONE:  # a soup of many parts: past the largest, each as it is
+            result = _remesh_part(TriMesh(part_V, index[mesh.F[faces_c]]), used, mesh, spacing, feature_edges,
+                                  options)
+            if result is not None:
+                part_V, part_faces = result.V, result.faces
+                notes.append(f"Part {c} of the input ({len(faces_c)} triangles) was remeshed on its own with "
+                             f"{len(part_faces)} faces.")
+            else:
+                notes.append(f"Part {c} of the input ({len(faces_c)} triangles) is kept as its own triangles: no "
+                             "valid quad mesh of it was found.")
+        pure = pure and result is not None and result.pure_quad
         pieces.append(part_V)
         polygons += [np.asarray(f, dtype=np.int64) + count for f in part_faces]
         count += len(part_V)
+    if len(bad) > _MOST_PARTS_ALONE:
+        notes.append(f"{len(bad) - _MOST_PARTS_ALONE} more parts of the input are kept as their own triangles.")
     # the vertices of the polygons taken out go
     V = np.concatenate(pieces)
     used = np.unique(np.concatenate(polygons))
