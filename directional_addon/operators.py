@@ -67,7 +67,6 @@ class _MeshOperator:
         finally:
             wm.progress_end()
 
-
     def source_field(self, context, core):
         """TriMesh, face bundle, stored field (CartesianField) and triangle -> polygon map
         of the active object."""
@@ -602,15 +601,13 @@ class DIRECTIONAL_OT_quad_remesh(_LongOperator, bpy.types.Operator):
         for followed, marked in ((self.use_sharp, sharp), (self.use_seams, seams)):
             if followed and len(marked):
                 features |= mesh_data.match_edges(marked, vertex_origin[mesh.EV], len(V)) >= 0
-        materials_differ = mesh.inner_edges[triangle_material[mesh.EF[mesh.inner_edges, 0]]
-                                            != triangle_material[mesh.EF[mesh.inner_edges, 1]]]
         if self.use_material_boundaries:
-            features[materials_differ] = True
+            inner = mesh.inner_edges
+            features[inner[triangle_material[mesh.EF[inner, 0]] != triangle_material[mesh.EF[inner, 1]]]] = True
         target = self.target_faces
         if self.by_size:
-            corners = (V @ seen.T)[F]  # the area as the object is seen, its uniform scale too
-            area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
-            target = area.sum() / self.quad_size ** 2
+            uniform = 1.0 if stretch is seen else seen[0, 0]  # the mesh is stretched but for a uniform scale
+            target = mesh.face_areas.sum() * uniform ** 2 / self.quad_size ** 2
             if target > 1_000_000:
                 raise core.SettingsError(f"Quads of size {self.quad_size:.4g} would be about {target:,.0f} on this "
                                          "object; the most is 1,000,000: choose a larger size.")
