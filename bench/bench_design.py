@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 import core  # noqa: E402
-from bench_foundation import DATA, midpoint_subdivide  # noqa: E402
+from bench_foundation import subdivision_levels  # noqa: E402
 from core.linear_solvers import factorize  # noqa: E402
 from core.polyvector import _interleave  # noqa: E402
 
@@ -56,39 +56,34 @@ def timed(fn):
 def main(max_faces=1_100_000):
     print(f"load average at the start: {os.getloadavg()[0]:.2f} (2-core machine; CPU time moves less with load "
           "than wall time)")
-    pm = core.read_mesh(os.path.join(DATA, "decimated-knight.off"))
-    V, F = pm.V, pm.F
-    dummy = np.zeros((len(F), 1, 3))
     rows = []
-    while len(F) <= max_faces:
-        if len(F) >= 10_000:
-            mesh = core.TriMesh(V, F)
-            tb = core.FaceTangentBundle(mesh)
-            L = core.connection_laplacian(tb, 4)
-            rng = np.random.default_rng(0)
-            spaces = rng.choice(tb.n_spaces, 20, replace=False)
-            row = dict(faces=len(F))
-            row["floor"] = timed(lambda: factorize(L, single_precision=False))[:2]
-            row["power (20 hard)"] = timed(lambda: core.power_field(tb, 4, spaces,
-                                                                    np.exp(1j * rng.uniform(0, 6, 20))))[:2]
-            row["power (optimal)"] = timed(lambda: core.power_field(tb, 4))[:2]
-            # PolyVector (N = 4, sign-symmetric: coefficients of degree 4 and 2 per face)
-            row["PV floor"] = timed(lambda: factorize(_interleave([L, core.connection_laplacian(tb, 2)], tb.n_spaces),
-                                                      single_precision=False))[:2]
-            row["PolyVector (20 hard)"] = timed(lambda: core.polyvector_field(
-                tb, 4, spaces, np.exp(1j * rng.uniform(0, 6, 20))))[:2]
-            # index prescription: eight +1/4 singularities (the knight is a sphere), and
-            # the factorization of H W^-1 H^T it needs
-            solver = core.IndexPrescriptionSolver(tb, 4)
-            vertices = rng.choice(len(V), 8, replace=False)
-            row["index prescription"] = timed(lambda: core.index_prescription(tb, 4, vertices,
-                                                                              np.ones(8, dtype=int)))[:2]
-            rows_kept = np.setdiff1d(np.arange(tb.n_cycles), solver._dependent)
-            Hr = tb.cycles.tocsr()[rows_kept]
-            row["IP floor"] = timed(lambda: factorize(Hr @ sp.diags(solver._w_inv) @ Hr.T, single_precision=False))[:2]
-            rows.append(row)
-            print(f"  measured {len(F):,} faces", flush=True)
-        V, F, dummy = midpoint_subdivide(V, F, dummy)
+    for V, F in subdivision_levels("decimated-knight.off", 10_000, max_faces):
+        mesh = core.TriMesh(V, F)
+        tb = core.FaceTangentBundle(mesh)
+        L = core.connection_laplacian(tb, 4)
+        rng = np.random.default_rng(0)
+        spaces = rng.choice(tb.n_spaces, 20, replace=False)
+        row = dict(faces=len(F))
+        row["floor"] = timed(lambda: factorize(L, single_precision=False))[:2]
+        row["power (20 hard)"] = timed(lambda: core.power_field(tb, 4, spaces,
+                                                                np.exp(1j * rng.uniform(0, 6, 20))))[:2]
+        row["power (optimal)"] = timed(lambda: core.power_field(tb, 4))[:2]
+        # PolyVector (N = 4, sign-symmetric: coefficients of degree 4 and 2 per face)
+        row["PV floor"] = timed(lambda: factorize(_interleave([L, core.connection_laplacian(tb, 2)], tb.n_spaces),
+                                                  single_precision=False))[:2]
+        row["PolyVector (20 hard)"] = timed(lambda: core.polyvector_field(
+            tb, 4, spaces, np.exp(1j * rng.uniform(0, 6, 20))))[:2]
+        # index prescription: eight +1/4 singularities (the knight is a sphere), and
+        # the factorization of H W^-1 H^T it needs
+        solver = core.IndexPrescriptionSolver(tb, 4)
+        vertices = rng.choice(len(V), 8, replace=False)
+        row["index prescription"] = timed(lambda: core.index_prescription(tb, 4, vertices,
+                                                                          np.ones(8, dtype=int)))[:2]
+        rows_kept = np.setdiff1d(np.arange(tb.n_cycles), solver._dependent)
+        Hr = tb.cycles.tocsr()[rows_kept]
+        row["IP floor"] = timed(lambda: factorize(Hr @ sp.diags(solver._w_inv) @ Hr.T, single_precision=False))[:2]
+        rows.append(row)
+        print(f"  measured {len(F):,} faces", flush=True)
     print("\nField design on decimated-knight subdivided (face bundle, N = 4): wall / CPU seconds; "
           "xDir = CPU / Directional's time at this size (interpolated from ../shared/NOTES.md)")
     methods = [("power (optimal)", "floor"), ("power (20 hard)", "floor"), ("PolyVector (20 hard)", "PV floor"),
@@ -122,12 +117,8 @@ METHODS = ["power (20 hard)", "power (optimal)", "PolyVector (20 hard)", "index 
 
 
 def knight(faces):
-    pm = core.read_mesh(os.path.join(DATA, "decimated-knight.off"))
-    V, F = pm.V, pm.F
-    dummy = np.zeros((len(F), 1, 3))
-    while len(F) < faces:
-        V, F, dummy = midpoint_subdivide(V, F, dummy)
-    return V, F
+    """(V, F) of decimated-knight split 1-to-4 until it has at least ``faces`` faces."""
+    return next(subdivision_levels("decimated-knight.off", faces, np.inf))
 
 
 def peak_gb():

@@ -39,6 +39,19 @@ def midpoint_subdivide(V, F, vectors):
     return V2, F2, np.concatenate([vectors] * 4)
 
 
+
+def subdivision_levels(name, min_faces, max_faces):
+    """(V, F) of a shared mesh split 1-to-4 again and again, at every level with between
+    ``min_faces`` and ``max_faces`` faces."""
+    pm = core.read_mesh(os.path.join(DATA, name))
+    V, F = pm.V, pm.F
+    dummy = np.zeros((len(F), 1, 3))
+    while len(F) <= max_faces:
+        if len(F) >= min_faces:
+            yield V, F
+        V, F, dummy = midpoint_subdivide(V, F, dummy)
+
+
 def _projected_rosy(V, F, N=4):
     """(nF, N, 3) N-RoSy: a fixed direction projected on every face, rotated N ways."""
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
