@@ -92,10 +92,13 @@ class FieldEditSession:
             Of a soft constraint (> 0).
         """
         space = self._space(space)
-        direction = np.asarray(direction)
-        if direction.shape == (3,):
-            direction = self.bundle.to_intrinsic(np.array([space]), direction[None].astype(np.float64))[0]
-        z = complex(direction)
+        try:
+            direction = np.asarray(direction)
+            if direction.shape == (3,):
+                direction = self.bundle.to_intrinsic(np.array([space]), direction[None].astype(np.float64))[0]
+            z = complex(direction)
+        except (TypeError, ValueError):
+            raise FieldError(f"A constraint direction is a complex number or a 3D vector, not {direction!r}.") from None
         if not np.isfinite(z) or z == 0:
             raise FieldError("A constraint direction must be a finite, non-zero vector.")
         if not hard and not weight > 0:
@@ -145,7 +148,10 @@ class FieldEditSession:
 
     # --------------------------------------------------------------- internals
     def _space(self, space):
-        space = int(space)
+        try:
+            space = int(space)
+        except (TypeError, ValueError):
+            raise FieldError(f"A tangent space is given by its number, not {space!r}.") from None
         if not 0 <= space < self.bundle.n_spaces:
             raise FieldError(f"Tangent space {space} is not in 0..{self.bundle.n_spaces - 1}.")
         return space
@@ -335,6 +341,11 @@ class SingularityEditSession:
 
     def set(self, vertex, index_numerator):
         """Put a singularity of index ``index_numerator / N`` at an inner vertex (0 removes it)."""
+        try:
+            vertex, index_numerator = int(vertex), int(index_numerator)
+        except (TypeError, ValueError):
+            raise FieldError(f"A singularity is a vertex number and a whole index numerator, not "
+                             f"{vertex!r} and {index_numerator!r}.") from None
         singularity_cycle_indices(self.bundle, self.N, [vertex], [index_numerator])  # refuses what it cannot hold
         if index_numerator:
             self._singularities[int(vertex)] = int(index_numerator)

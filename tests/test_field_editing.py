@@ -150,6 +150,13 @@ def test_edits_are_refused_clearly():
         session.remove(3)
     with pytest.raises(core.FieldError, match="weight must be positive"):
         session.set(3, 1.0, hard=False, weight=0.0)
+    with pytest.raises(core.FieldError, match="complex number or a 3D vector"):
+        session.set(3, "north")
+    with pytest.raises(core.FieldError, match="by its number"):
+        session.remove("face three")
+    singular = core.SingularityEditSession(session.bundle, 4)
+    with pytest.raises(core.FieldError, match="whole index numerator"):
+        singular.set(5, "one")
 
 
 def test_an_edit_costs_one_solve_at_most():
