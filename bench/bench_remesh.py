@@ -6,6 +6,7 @@ process so that its peak memory is its own. Prints one table per mesh.
 Usage (in an environment with bpy, scipy and pyinstantmeshes; `make bench-remesh`):
     python bench/bench_remesh.py [target_faces [mesh ...]]
     python bench/bench_remesh.py dense     # the dense inputs at 5,000 quads
+    python bench/bench_remesh.py mirror    # Suzanne at 3,000 quads, with and without symmetry X
 
 A mesh is a Blender primitive (suzanne-L: Suzanne with L levels of subdivision surface),
 a file of ../shared/data, or such a file with every triangle split in 4 L times
@@ -29,6 +30,8 @@ MESHES = ["suzanne-2", "suzanne-3", "uv-sphere", "torus", "open-cylinder",
           "bumpy.off", "decimated-knight.off", "rocker-arm1250.off", "spherers.obj", "torus.obj"]
 DENSE = ["suzanne-4", "suzanne-5", "rocker-arm1250.off*4"]  # 252k, 1.0M and 320k triangles
 METHODS = ["directional", "directional-even", "quadriflow", "instant-meshes"]
+MIRRORED = ["suzanne-1", "suzanne-2", "suzanne-3"]
+MIRROR_METHODS = ["directional", "directional-mirror", "quadriflow", "quadriflow-mirror"]  # symmetry X
 
 
 def blender_mesh(name):
@@ -100,14 +103,18 @@ def run_one(mesh_name, method, target):
     reference = core.TriMesh(V, F)
     t, cpu = time.perf_counter(), time.process_time()
     if method.startswith("directional"):
-        result = core.quad_remesh(reference, target, relax_field=method == "directional-even")
+        symmetry = ([0, 0, 0], [1, 0, 0]) if method.endswith("-mirror") else None
+        result = core.quad_remesh(reference, target, relax_field=method == "directional-even", symmetry=symmetry)
         out_V, out_F, note = result.V, result.faces, result.message
-    elif method == "quadriflow":
+    elif method.startswith("quadriflow"):
         import bpy
 
+        mirrored = method.endswith("-mirror")
+        ob.data.use_mirror_x = mirrored
         with bpy.context.temp_override(active_object=ob, object=ob, selected_objects=[ob],
                                        selected_editable_objects=[ob]):
-            status = bpy.ops.object.quadriflow_remesh(mode='FACES', target_faces=target, seed=0)
+            status = bpy.ops.object.quadriflow_remesh(mode='FACES', target_faces=target, seed=0,
+                                                      use_mesh_symmetry=mirrored)
         me = ob.data
         out_V = np.array([v.co[:] for v in me.vertices])
         out_F = [np.array(p.vertices[:]) for p in me.polygons]
@@ -131,22 +138,28 @@ def run_one(mesh_name, method, target):
     seconds, cpu = time.perf_counter() - t, time.process_time() - cpu
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     q = core.mesh_quality(out_V, out_F, reference, samples=100_000)
-    return dict(mesh=mesh_name, method=method, seconds=seconds, cpu=cpu, peak_mb=peak, triangles=len(F), note=note,
+    from scipy.spatial import cKDTree
+
+    # how far each vertex's mirror image across x = 0 is from the nearest vertex
+    mirror = cKDTree(out_V).query(out_V * [-1, 1, 1])[0] / reference.bounding_box_diagonal
+    return dict(mirror95=float(np.percentile(mirror, 95)), mirror_max=float(mirror.max()),mesh=mesh_name, method=method, seconds=seconds, cpu=cpu, peak_mb=peak, triangles=len(F), note=note,
                 reference_chi=reference.euler_characteristic, reference_genus=reference.genus,
                 reference_loops=len(reference.boundary_loops), **q.__dict__)
 
 
-def main(target, meshes=MESHES):
+def main(target, meshes=MESHES, methods=METHODS):
     print(f"\nQuad remeshers at {target} target faces (Hausdorff in % of the bounding-box diagonal; "
           "peak memory of the whole process, Blender included; wall and CPU seconds; "
           f"load average at the start {os.getloadavg()[0]:.2f})")
     print("irreg: vertices with other than 4 quads around them inside, other than their boundary angle in right "
           "angles on the boundary (2 on a straight stretch, 1 at a corner); H1: to the input, H2: both ways, quads as "
           "bilinear patches; Hflat: both ways with every polygon flat (triangles from its first corner); flip: "
-          "normals against the input's; Jflip: quads with a negative scaled Jacobian; manif: judged on the polygons")
+          "normals against the input's; Jflip: quads with a negative scaled Jacobian; manif: judged on the polygons; "
+          "mirX95%: 95th percentile distance from a vertex's mirror image across x = 0 to the nearest vertex "
+          "(on inputs symmetric about it)")
     for mesh_name in meshes:
         rows = []
-        for method in METHODS:
+        for method in methods:
             proc = subprocess.run([sys.executable, __file__, "--one", mesh_name, method, str(target)],
                                   capture_output=True, text=True)
             line = [l for l in proc.stdout.splitlines() if l.startswith("{")]
@@ -157,7 +170,7 @@ def main(target, meshes=MESHES):
         print(f"\n{mesh_name} ({tri} triangles, {shape})")
         print(f"{'method':<16}{'wall s':>8}{'CPU s':>8}{'peak MB':>9}{'faces':>9}{'quads%':>8}{'irreg':>7}{'angle°':>8}"
               f"{'minJ':>7}{'meanJ':>7}{'H1%':>7}{'H2%':>7}{'Hflat%':>8}{'flip':>6}{'Jflip':>6}{'manif':>6}{'chi':>5}"
-              f"{'genus':>6}{'loops':>6}")
+              f"{'genus':>6}{'loops':>6}{'mirX95%':>9}")
         for r in rows:
             if "error" in r:
                 print(f"{r['method']:<16}failed: {r['error'].strip().splitlines()[-1] if r['error'].strip() else '?'}")
@@ -168,6 +181,7 @@ def main(target, meshes=MESHES):
                   f"{100 * r['hausdorff_to_reference']:>7.2f}{100 * r['hausdorff_symmetric']:>7.2f}"
                   f"{100 * r['hausdorff_flat']:>8.2f}{r['flipped_faces']:>6}{r['jacobian_flips']:>6}"
                   f"{str(r['manifold'])[0]:>6}{r['euler_characteristic']:>5}{r['genus']:>6}{r['boundary_loops']:>6}"
+                  f"{100 * r['mirror95']:>9.4f}"
                   + (f"   {r['note']}" if r['note'] else ""))
 
 
@@ -176,5 +190,7 @@ if __name__ == "__main__":
         print(json.dumps(run_one(sys.argv[2], sys.argv[3], int(sys.argv[4]))))
     elif sys.argv[1:2] == ["dense"]:
         main(5000, DENSE)
+    elif sys.argv[1:2] == ["mirror"]:
+        main(3000, MIRRORED, MIRROR_METHODS)
     else:
         main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000, sys.argv[2:] or MESHES)

@@ -913,6 +913,17 @@ def test_quad_remesh_with_symmetry_guides_and_adaptive_density(core):
     core.TriMesh(V, T)  # a valid, consistently oriented surface (raises otherwise)
     assert len(quads.data.polygons) > 300
     assert geometry_snapshot(ob) == before
+    # mirrored exactly: every vertex's mirror image is a vertex (to float32's precision)
+    # and every polygon's a polygon
+    from scipy.spatial import cKDTree  # the bundled wheel
+
+    image = V * [-1, 1, 1]
+    distance, to = cKDTree(V).query(image)
+    assert distance.max() < 1e-6 * np.ptp(V, axis=0).max()
+    polygons = {tuple(np.roll(p.vertices, -np.argmin(p.vertices))) for p in quads.data.polygons}
+    for p in quads.data.polygons:
+        mirrored = to[np.asarray(p.vertices)[::-1]]
+        assert tuple(np.roll(mirrored, -np.argmin(mirrored))) in polygons
     with pytest.raises(RuntimeError, match="not mirror-symmetric"):
         run(bpy.ops.directional.quad_remesh, ob, target_faces=800, symmetry='Z')
 

@@ -314,7 +314,7 @@ MAX_TURN = float(np.radians(20))  # across one edge, beyond which soft feature a
 
 
 def remesh_fields(bundle, spacing, exact, detected, guide_faces=None, guide_directions=None, curvature_weight=0.0,
-                  symmetry=None, relax=False, max_turn=MAX_TURN):
+                  relax=False, max_turn=MAX_TURN):
     """The 4-fields a quad remesh integrates, in order of preference.
 
     Parameters
@@ -325,14 +325,11 @@ def remesh_fields(bundle, spacing, exact, detected, guide_faces=None, guide_dire
     exact : (nE,) bool
         Edges followed exactly (the boundary, marked edges).
     detected : (nE,) bool
-        Sharp edges followed softly, along their smoothed course (``FEATURE_WEIGHT``);
-        exactly with a ``symmetry`` plane.
+        Sharp edges followed softly, along their smoothed course (``FEATURE_WEIGHT``).
     guide_faces, guide_directions : (k,) int64 and (k, 3) float64, optional
         Directions followed exactly, overriding the edges' on the faces both name.
     curvature_weight : float
         Soft alignment to principal curvature elsewhere (0: off).
-    symmetry : ((3,) float, (3,) float), optional
-        A point and the normal of a mirror plane: one mirror-symmetric field.
     relax : bool
         Relax the fields towards unit length with their constraints kept
         (:func:`unit_power_field`); those as first designed follow as fallbacks.
@@ -345,11 +342,6 @@ def remesh_fields(bundle, spacing, exact, detected, guide_faces=None, guide_dire
     Returns
     -------
     list of CartesianField
-
-    Raises
-    ------
-    SettingsError
-        Symmetry asked for with curvature alignment.
     """
     mesh = bundle.mesh
     f_e, d_e = alignment_constraints(mesh, exact, guide_faces, guide_directions)
@@ -361,11 +353,6 @@ def remesh_fields(bundle, spacing, exact, detected, guide_faces=None, guide_dire
         keep = ~np.isin(f_s, f_e)
         f_e, d_e = np.r_[f_e, f_s[keep]], np.r_[d_e, d_s[keep]]
     strength = np.r_[np.full(firm, FIRM), np.full(len(f_e) - firm, FEATURE_WEIGHT)]
-    if symmetry is not None:
-        if curvature_weight > 0:
-            raise SettingsError("Symmetric remeshing does not take curvature alignment.")
-        mirror = mirror_plane(bundle, symmetry[1], symmetry[0])
-        return [symmetric_power_field(bundle, 4, mirror, f_e, d_e)]  # relaxing would break the symmetry
     if not len(f_e) and curvature_weight <= 0:
         return [unit_power_field(power_field(bundle, 4), UNIT_FLOW * spacing ** 2)]
 

@@ -170,6 +170,13 @@ def polygon_edges(faces):
     return np.stack([start, end], axis=1), np.repeat(np.arange(len(faces)), [len(f) for f in faces])
 
 
+def polygon_boundary_edges(faces):
+    """(b, 2) int64 the edges only one polygon has, each end to end, smaller vertex first."""
+    edges, _ = polygon_edges(faces)
+    undirected, counts = np.unique(np.sort(edges, axis=1), axis=0, return_counts=True)
+    return undirected[counts == 1]
+
+
 def polygons_are_manifold(faces):
     """Whether polygons make an oriented 2-manifold by themselves (see
     :attr:`MeshQuality.manifold`), judged on their own edges, not a triangulation's."""
@@ -221,10 +228,8 @@ def irregular_vertices(V, faces):
     if not len(faces):
         return irregular
     count = np.bincount(np.concatenate(faces), minlength=len(V))
-    edges, _ = polygon_edges(faces)
-    undirected, counts = np.unique(np.sort(edges, axis=1), axis=0, return_counts=True)
     boundary = np.zeros(len(V), dtype=bool)
-    boundary[undirected[counts == 1].ravel()] = True
+    boundary[polygon_boundary_edges(faces).ravel()] = True
     angle = np.zeros(len(V))
     for _, corners in polygons_by_degree(faces):
         np.add.at(angle, corners.ravel(), corner_angles(V[corners]).ravel())

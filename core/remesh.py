@@ -22,11 +22,13 @@ from .alignment import sharp_edges
 from .cone_splitting import split_cones
 from .decimation import decimate
 from .errors import DirectionalError, FieldError, MeshError, SettingsError
-from .field_design import MAX_TURN, remesh_fields
+from .field_design import MAX_TURN, mirror_plane, remesh_fields
 from .index_prescription import IndexPrescriptionSolver
 from .isoline_mesh import mesh_isolines
 from .matching import principal_matching
+from .mirroring import half_at_plane, mirror_welded
 from .quad_density import quad_density
+from .quality import polygon_boundary_edges
 from .robust_integration import robust_seamless_integration
 from .validity import check_surface
 from .surface_search import closest_faces_and_points, closest_on_edges, closest_points
@@ -210,9 +212,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     guide_faces, guide_directions : (k,) int64 and (k, 3) float, optional
         More directions to follow exactly, e.g. from :func:`stroke_constraints`.
     symmetry : (point, normal), optional
-        A mirror plane of the mesh: the field is made mirror-symmetric (the quads follow
-        it; the integer grid itself is not forced to be symmetric). Not combined with
-        curvature alignment.
+        A mirror plane of the mesh (a FieldError if the mesh is not symmetric about it):
+        the half on the normal's side is remeshed, with the plane as a boundary followed
+        exactly, and mirrored, its vertices on the plane shared by both halves. The
+        result is symmetric to rounding error. The input's own boundaries are then
+        followed exactly whatever ``align_boundary`` says.
     adaptive : float in [0, 1]
         How much the quad size follows curvature: 0 uniform, 1 quads shrink in
         proportion to the (smoothed) curvature, at the same total count.
@@ -259,6 +263,11 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if not np.isfinite(target) or target < 4:
         raise SettingsError(f"Ask for at least 4 faces (got {target_faces!r}).")
     target_faces = int(target)
+    if symmetry is not None:
+        return _mirrored_remesh(mesh, target_faces, symmetry, dict(
+            sharp_angle=sharp_angle, curvature_weight=curvature_weight, adaptive=adaptive,
+            chord_tolerance=chord_tolerance, fit_surface=fit_surface, injective=injective, relax_field=relax_field,
+            progress=progress, tuning=tuning), feature_edges, guide_faces, guide_directions)
     whole = progress or (lambda fraction, text: None)
     proxy_faces = max(tuning.proxy_faces_per_quad * target_faces, tuning.proxy_min_faces)
     simplify = mesh.n_faces > 2 * proxy_faces
@@ -296,7 +305,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         prescription = pool.submit(lambda: IndexPrescriptionSolver(bundle, 4).prepare_rotations())
         search = pool.submit(lambda: (mesh.face_cover.levels, mesh.edge_frames))
         designs = remesh_fields(bundle, spacing, surface_exact, surface_detected, surface_guides, guide_directions,
-                                curvature_weight, symmetry, relax_field, tuning.max_turn)
+                                curvature_weight, relax_field, tuning.max_turn)
         density, prescription = density.result(), prescription.result()
         search.result()
     times["field"] = time.perf_counter() - t
@@ -367,6 +376,50 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if check.problems:
         message += " The result is not a valid surface of the input's shape: " + "; ".join(check.problems) + "."
     return QuadRemesh(V, faces, pure_quad and check.valid, check.valid, message, int(len(field.sing_indices)), times)
+
+
+def _mirrored_remesh(mesh, target_faces, symmetry, options, feature_edges, guide_faces, guide_directions):
+    """:func:`quad_remesh` with ``symmetry``: the half on the plane normal's side,
+    remeshed and mirrored (``options``: the other settings)."""
+    point, normal = (np.asarray(v, dtype=np.float64) for v in symmetry)
+    mirror_plane(FaceTangentBundle(mesh), normal, point)  # refuses a mesh that is not symmetric
+    half = half_at_plane(mesh, point, normal)
+    features = None if feature_edges is None else half.edges_of(mesh, feature_edges)
+    guides = directions = None
+    if guide_faces is not None:
+        # every piece of a guided face keeps its direction
+        direction_of = np.full(mesh.n_faces, -1, dtype=np.int64)
+        direction_of[np.asarray(guide_faces, dtype=np.int64)] = np.arange(len(guide_faces))
+        taken = direction_of[half.face_origin]
+        guides = np.flatnonzero(taken >= 0)
+        directions = np.asarray(guide_directions, dtype=np.float64)[taken[guides]]
+    result = None
+    for scale in _MIRROR_TRIES:  # a half that is not pure quads: a slightly other size may be
+        trial = quad_remesh(half.mesh, max(4, round(scale * target_faces / 2)), align_boundary=True,
+                            feature_edges=features, guide_faces=guides, guide_directions=directions, **options)
+        result = trial if result is None or (trial.pure_quad and not result.pure_quad) else result
+        if result.pure_quad:
+            break
+    spacing = np.sqrt(half.mesh.face_areas.sum() / max(4, target_faces // 2))
+    # the vertices on the plane: at the ends of the result's boundary edges that lie in it
+    boundary = polygon_boundary_edges(result.faces)
+    near = np.abs((result.V - point) @ (normal / np.linalg.norm(normal))) < _WELD * spacing
+    on_plane = np.zeros(len(result.V), dtype=bool)
+    on_plane[boundary[near[boundary].all(axis=1)].ravel()] = True
+    V, faces = mirror_welded(result.V, result.faces, point, normal, on_plane)
+    check = check_surface(mesh, V, faces)
+    quads = float(np.mean([len(f) == 4 for f in faces]))
+    pure = result.pure_quad and quads == 1.0 and check.valid
+    message = (f"{len(faces)} quads, mirror-symmetric." if pure else
+               f"Quad-dominant: {100 * quads:.1f}% of {len(faces)} faces are quads (the half remeshed: "
+               f"{result.message})")
+    if check.problems:
+        message += " The result is not a valid surface of the input's shape: " + "; ".join(check.problems) + "."
+    return QuadRemesh(V, faces, pure, check.valid, message, 2 * result.singularities, result.times)
+
+
+_WELD = 0.05  # result vertices nearer the mirror plane than this fraction of the quad size are on it
+_MIRROR_TRIES = (1.0, 1.08, 0.93, 1.16, 0.86)  # the half's quad counts tried, as fractions of half the target
 
 
 def _remesh_part(part, used, mesh, spacing, feature_edges, options):

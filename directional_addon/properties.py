@@ -59,8 +59,9 @@ DESIGN_PROPERTIES = dict(
                                 description="Grease-pencil object whose strokes guide the field; empty: the "
                                             "scene's annotations", default=""),
     symmetry=EnumProperty(
-        name="Symmetry", description="Make the field mirror-symmetric about a plane through the object's origin "
-                                     "(Power Field method; the mesh must be symmetric)",
+        name="Symmetry", description="Mirror symmetry about a plane through the object's origin (the mesh must "
+                                     "be symmetric): Quad Remesh remeshes one half and mirrors it; Design Field "
+                                     "makes the field symmetric (Power Field method)",
         items=[('NONE', "None", "No symmetry"), ('X', "X", "Mirror across the local YZ plane"),
                ('Y', "Y", "Mirror across the local XZ plane"), ('Z', "Z", "Mirror across the local XY plane")],
         default='NONE'),

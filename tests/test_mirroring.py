@@ -72,3 +72,26 @@ def _assert_mirror_symmetric(V, faces, normal):
     for f in faces:
         g = to[np.asarray(f)[::-1]]
         assert tuple(np.roll(g, -np.argmin(g))) in polygons
+
+
+@pytest.mark.parametrize("name, normal, target", [("bumpy.off", [1, 0, 0], 1000), ("spherers.obj", [0, 1, 0], 600)])
+def test_a_symmetric_remesh_is_exactly_symmetric_and_as_good(name, normal, target):
+    """Remeshed with a symmetry plane, the result is pure quads, a valid surface of the
+    input's shape, mirror-symmetric to the bit, with no irregular vertex on the plane,
+    and its quads about as good as without symmetry (measured on bumpy at 1,000: 40
+    against 32 irregular vertices, 5.6 against 4.8 degrees)."""
+    mesh = load_mesh(name)
+    assert core.mirror_symmetry(core.FaceTangentBundle(mesh), [0, 0, 0], normal).mirror is not None
+    free = core.quad_remesh(mesh, target)
+    mirrored = core.quad_remesh(mesh, target, symmetry=([0, 0, 0], normal))
+    assert mirrored.pure_quad and mirrored.valid, mirrored.message
+    _assert_mirror_symmetric(mirrored.V, mirrored.faces, normal)
+    quality = core.mesh_quality(mirrored.V, mirrored.faces, mesh, samples=20_000)
+    reference = core.mesh_quality(free.V, free.faces, mesh, samples=20_000)
+    assert quality.manifold and quality.euler_characteristic == mesh.euler_characteristic
+    assert quality.irregular_vertices <= 1.5 * reference.irregular_vertices + 8
+    assert quality.mean_angle_deviation <= reference.mean_angle_deviation + 1.5
+    assert quality.hausdorff_symmetric <= 1.5 * reference.hausdorff_symmetric
+    valence = np.bincount(np.concatenate(mirrored.faces), minlength=len(mirrored.V))
+    assert np.all(valence[np.abs(mirrored.V @ normal) < 1e-12] == 4)
+    assert abs(len(mirrored.faces) - target) < 0.25 * target

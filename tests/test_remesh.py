@@ -433,11 +433,9 @@ def test_guide_directions_are_followed_by_the_quads():
     assert np.median(np.minimum(cos, np.sqrt(1 - cos ** 2))) < 0.15
 
 
-def test_symmetric_remesh_is_valid_and_refuses_a_wrong_plane():
+def test_symmetric_remesh_refuses_a_plane_the_mesh_is_not_symmetric_about():
+    # the symmetric results themselves: test_mirroring.py
     mesh = load_mesh("bumpy.off")
-    result = core.quad_remesh(mesh, 800, symmetry=([0, 0, 0], [1, 0, 0]))
-    quality = core.mesh_quality(result.V, result.faces, mesh, samples=20_000)
-    assert quality.manifold and quality.euler_characteristic == mesh.euler_characteristic
     with pytest.raises(core.FieldError, match="not mirror-symmetric"):
         core.quad_remesh(mesh, 800, symmetry=([0, 0, 0], [0.3, 1, 0]))
 
