@@ -42,6 +42,8 @@ _ERROR_WEIGHT = 25.0
 _CHEAP_QUANTILE = 0.5
 # components keep at least this many vertices
 _MIN_COMPONENT = 12
+# collapse costs computed this many at a time, the progress called in between
+_COST_CHUNK = 1 << 19
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +80,8 @@ def decimate(mesh, n_vertices, features=None, progress=None):
         A positive label on every edge of a feature chain to keep (chains of different
         labels meet at fixed vertices); the boundary is kept always.
     progress : callable(fraction, text), optional
-        Called twice every round; an exception it raises stops the decimation.
+        Called between the steps of every round (each well under a second on a million
+        triangles); an exception it raises stops the decimation.
 
     Returns
     -------
@@ -87,11 +90,12 @@ def decimate(mesh, n_vertices, features=None, progress=None):
     labels = np.zeros(mesh.n_edges, np.int64) if features is None else np.asarray(features, np.int64)
     labels = np.where(mesh.is_boundary_edge, -1, labels)  # the boundary: a chain of its own
     keep = labels != 0
-    state = _State(mesh, mesh.EV[keep], labels[keep])
+    done = 0.0
+    report = (lambda: progress(done, "simplifying the mesh")) if progress is not None else (lambda: None)
+    state = _State(mesh, mesh.EV[keep], labels[keep], report)
     start = state.n
     while state.n > n_vertices:
         done = 1.0 - (state.n - n_vertices) / max(start - n_vertices, 1)
-        report = (lambda: progress(done, "simplifying the mesh")) if progress is not None else (lambda: None)
         report()
         if not state.collapse_round(state.n - n_vertices, report):
             break
@@ -102,7 +106,7 @@ def decimate(mesh, n_vertices, features=None, progress=None):
 class _State:
     """The mesh being decimated, numbered 0..n-1, with what each vertex carries."""
 
-    def __init__(self, mesh, chain_edges, chain_labels):
+    def __init__(self, mesh, chain_edges, chain_labels, checkpoint):
         self.origin = np.flatnonzero(mesh.is_referenced)
         renumber = np.full(len(mesh.V), -1, np.int64)
         renumber[self.origin] = np.arange(len(self.origin))
@@ -111,6 +115,7 @@ class _State:
         self.chains = renumber[chain_edges]
         self.chain_labels = chain_labels
         self.quadric = _face_quadrics(mesh, renumber)
+        checkpoint()
         self.area = np.bincount(self.F.ravel(), np.repeat(mesh.face_areas / 3, 3), minlength=len(self.P))
         self.E, self.n_faces, _ = _edges(self.F, self.n)
 
@@ -118,9 +123,9 @@ class _State:
     def n(self):
         return len(self.P)
 
-    def collapse_round(self, wanted, halfway):
+    def collapse_round(self, wanted, checkpoint):
         """Collapse up to ``wanted`` vertices at once; False when none could go.
-        ``halfway()`` is called between finding the collapses and making them."""
+        ``checkpoint()`` is called between the round's steps."""
         n, E = self.n, self.E
         neighbours = _Adjacency(E, n)
         movable, allowed = self._chain_rules(E)
@@ -128,13 +133,18 @@ class _State:
         a, b = neighbours.source, neighbours.neighbour  # half-edges a -> b, grouped by a
         cost = np.full(len(a), np.inf)
         ok = allowed[neighbours.edge, neighbours.end] & movable[a] & ~small[a]
-        cost[ok] = self._costs(a[ok], b[ok])
+        candidates = np.flatnonzero(ok)
+        terms = self._cost_terms()
+        for start in range(0, len(candidates), _COST_CHUNK):
+            part = candidates[start:start + _COST_CHUNK]
+            cost[part] = self._costs(a[part], b[part], *terms)
+            checkpoint()
         choice = neighbours.cheapest(cost)  # every vertex's cheapest collapse, -1 for none
         # the cheaper collapses first, as one by one; among them the order is random
         # (costs vary smoothly: by cost alone few vertices would come first among their neighbours)
         has = choice >= 0
         cheap = np.quantile(cost[choice[has]], _CHEAP_QUANTILE) if has.any() else 0.0
-        halfway()
+        checkpoint()
         vertex_faces = _vertex_faces(self.F, n)
         chosen, taken, targeted = [], np.zeros(n, bool), np.zeros(n, bool)
         for _ in range(4):
@@ -157,11 +167,12 @@ class _State:
             taken |= neighbours.spread(mark)
             targeted[target[pick[good]]] = True
             choice = neighbours.cheapest(cost)
+            checkpoint()
         if not chosen:
             return False
         chosen = np.concatenate(chosen)
         chosen = chosen[np.argsort(cost[chosen[:, 2]], kind="stable")[:wanted]]
-        return self._apply(chosen[:, 0], chosen[:, 1], neighbours)
+        return self._apply(chosen[:, 0], chosen[:, 1], neighbours, checkpoint)
 
     def _chain_rules(self, E):
         """((n,) bool vertices that may move, (nE, 2) bool whether edge end k may move
@@ -191,12 +202,16 @@ class _State:
         allowed = np.stack([~on_chain[E[:, k]] | along for k in range(2)], axis=1)
         return movable, allowed
 
-    def _costs(self, a, b):
-        """(k,) float64: squared length plus weighted quadric error of moving a onto b."""
+    def _cost_terms(self):
+        """((n, 10) the monomials of every vertex's position the quadrics weigh, (n,) every
+        vertex's quadric error at itself), for :meth:`_costs`."""
         x, y, z = self.P.T
         one = np.ones(self.n)
         monomials = np.c_[x * x, 2 * x * y, 2 * x * z, 2 * x, y * y, 2 * y * z, 2 * y, z * z, 2 * z, one]
-        at_self = np.einsum("ij,ij->i", self.quadric, monomials)
+        return monomials, np.einsum("ij,ij->i", self.quadric, monomials)
+
+    def _costs(self, a, b, monomials, at_self):
+        """(k,) float64: squared length plus weighted quadric error of moving a onto b."""
         error = (np.einsum("ij,ij->i", self.quadric[a], monomials[b]) + at_self[b]) / (self.area[a] + self.area[b])
         d = self.P[a] - self.P[b]
         return np.einsum("ij,ij->i", d, d) + _ERROR_WEIGHT * np.maximum(error, 0.0)
@@ -220,12 +235,13 @@ class _State:
         bad = kept & ((double_area < _MIN_SHAPE * longest) | (turn < _MIN_TURN_COS))
         return np.bincount(which[bad], minlength=len(a)) == 0
 
-    def _apply(self, a, b, neighbours):
+    def _apply(self, a, b, neighbours, checkpoint):
         """Move every vertex a onto its b, those whose collapse would break the surface
         (the link condition, checked on the result) left out, and renumber. False when
-        none is left."""
+        none is left. ``checkpoint()`` is called before every check."""
         n = self.n
         while len(a):
+            checkpoint()
             onto = np.arange(n)
             onto[a] = b
             F = onto[self.F]

@@ -66,7 +66,7 @@ class RoundingGuards:
 
 
 def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, relax=None, pinned=None, sides=None,
-                       first=(), foresee_collisions=True):
+                       first=(), foresee_collisions=True, progress=None):
     """Fix variables to integers, stage by stage, re-solving after every choice.
 
     stages : list of (k,) int64 candidate variable ids. Candidates nearest an admissible
@@ -110,11 +110,15 @@ def round_to_integers(system, x, stages, rounding, apart=None, lattice=None, rel
         With a lattice, a choice that the guards refuse already through the values the
         lattice then determines is refused without a solve (the same results, fewer
         solves).
+    progress : callable(fraction, text), optional
+        Called before every choice (fraction: of the candidates settled); an exception it
+        raises stops the rounding.
 
     Returns the solution, the number of solves, the candidates left fractional and the
     variables fixed.
     """
-    state = IntegerRounding(system, x, lattice, RoundingGuards(apart, pinned, sides), relax, foresee_collisions)
+    state = IntegerRounding(system, x, lattice, RoundingGuards(apart, pinned, sides), relax, foresee_collisions,
+                            progress)
     return state.run(stages, rounding, first)
 
 
@@ -123,9 +127,13 @@ class IntegerRounding:
     at ``fixed_vals``, in the order fixed), the seam lattice as they have restricted it,
     and the solves made. :meth:`run` does the whole of :func:`round_to_integers`."""
 
-    def __init__(self, system, x, lattice=None, guards=RoundingGuards(), relax=None, foresee_collisions=True):
+    def __init__(self, system, x, lattice=None, guards=RoundingGuards(), relax=None, foresee_collisions=True,
+                 progress=None):
         self.system, self.x, self.lattice, self.guards = system, x, lattice, guards
         self.relax, self.foresee_collisions = relax, foresee_collisions
+        self.progress = progress or (lambda fraction, text: None)
+        self._settled, self._candidates = 0, 1  # candidates of the stages done, of all
+        self._reported = 0.0  # a release reopens candidates: the fraction reported never falls
         self.fixed_cols, self.fixed_vals = [], []
         self.solves = 0
         self.unroundable = []
@@ -136,8 +144,10 @@ class IntegerRounding:
             cols, vals = [int(c) for c, _ in first], [float(v) for _, v in first]
             if not self.try_fix(cols, vals) and len(cols) > 1:
                 self.try_fix(cols[:1], vals[:1])
+        self._candidates = max(sum(len(c) for c in stages), 1)
         for stage, candidates in enumerate(stages):
             self._round_stage(candidates, rounding, last=stage == len(stages) - 1)
+            self._settled += len(candidates)
         return self.x, self.solves, self.unroundable, self.fixed_cols
 
     def _collide_when_determined(self):
@@ -229,6 +239,8 @@ class IntegerRounding:
             open_ = np.flatnonzero((distance > 1e-10) & ~skip)
             if open_.size == 0:
                 break
+            self._reported = max(self._reported, (self._settled + candidates.size - open_.size) / self._candidates)
+            self.progress(self._reported, "rounding to integers")
             order = open_[np.argsort(distance[open_], kind="stable")]
             size = max(1, open_.size // 4)
             take = order[: size if cap is None else min(size, cap)]

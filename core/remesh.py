@@ -12,7 +12,7 @@ Example: the torus remeshed to about 500 pure quads
 (True, True)
 """
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass, replace
 import time
 
@@ -298,7 +298,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     t = time.perf_counter()
     report(0.0, "designing the field")
     bundle = FaceTangentBundle(surface)
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    pool = ThreadPoolExecutor(max_workers=1)
+    try:
         # the field's factorization releases the GIL: the quad density is found, the cone
         # splitting's system factorized and the input's closest-point search built meanwhile
         density = pool.submit(quad_density, surface, bundle, spacing, adaptive, chord_tolerance)
@@ -306,8 +307,12 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         search = pool.submit(lambda: (mesh.face_cover.levels, mesh.edge_frames))
         designs = remesh_fields(bundle, spacing, surface_exact, surface_detected, surface_guides, guide_directions,
                                 curvature_weight, relax_field, tuning.max_turn)
+        while wait([density, prescription, search], timeout=0.25).not_done:
+            report(0.2, "designing the field")  # the search of a dense input takes seconds
         density, prescription = density.result(), prescription.result()
         search.result()
+    finally:  # a cancel does not wait for the search
+        pool.shutdown(wait=False, cancel_futures=True)
     times["field"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -358,6 +363,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         message += f" The parameterization folds over {integration.flipped} triangles."
     message += unsimplified
     faces = polygons.faces
+    report(1.0, "checking the result")
     check = check_surface(mesh, V, faces)
     if len(check.bad_parts) and mesh.n_components > 1 and np.all(check.polygon_part >= 0):
         # a part too small for quads of this size, or meshed wrongly at it: on its own

@@ -413,7 +413,8 @@ class SeamlessIntegrator:
                 lattice.restore(self._lattice_start)
             x, solves, unroundable, fixed = round_to_integers(self.system, x, self.stages, rounding, self.apart,
                                                                lattice, self._release, self.pinned, self.sides, first,
-                                                               foresee_collisions)
+                                                               foresee_collisions,
+                                                               progress and (lambda f, text: progress(0.5 * f, text)))
             if unroundable and np.any(np.asarray(unroundable) >= n_f_vars):
                 raise FieldError("Rounding the translations to integers failed: they contradict each other.")
         if n >= 2 and self.integral and self.round_singularities and self.injective:
@@ -452,7 +453,7 @@ class SeamlessIntegrator:
             keep_fixed = np.unique(np.r_[np.asarray(fixed, dtype=np.int64), held, translations])
             x, left = untangle(FittingEnergy(A, b, self.base_C, masses),
                                MapGeometry(cut.F, n, self.gx, self.gy, target, self.winding), x, keep_fixed,
-                               progress=progress)
+                               progress=progress and (lambda f, text: progress(0.5 + 0.5 * f, text)))
         return x, solves, fixed, left, folds
 
     def integrate(self, rounding="batch", reround=True, progress=None, foresee_collisions=True):
@@ -472,7 +473,8 @@ class SeamlessIntegrator:
             and keep the map with the fewest folds. No new rounding starts once they have
             taken as many solves as the first one.
         progress : callable(fraction, text), optional
-            Called during untangling.
+            Called while rounding (fractions up to 0.5) and untangling (from 0.5); an
+            exception it raises stops the integration.
         foresee_collisions : bool
             Refuse without a solve the rounding choices whose values, as the seam lattice
             then determines them, put two cones on one grid point or a cone onto a

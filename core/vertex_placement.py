@@ -148,7 +148,8 @@ def place_vertices(mesh, V, faces, spacing, exact, detected, fit_surface=True, p
         kept = _on_tips(mesh, V, p.snap_defect)  # and the vertices on keen creases
         if keen.any():
             kept |= np.linalg.norm(closest_on_edges(mesh, keen, V) - V, axis=1) < 1e-12 * mesh.bounding_box_diagonal
-        V = _fit_to_surface(mesh, V, faces, kept, edges[outer], p.fit_to_input_vertices)
+        V = _fit_to_surface(mesh, V, faces, kept, edges[outer], p.fit_to_input_vertices,
+                            lambda: report(0.7, "fitting the vertices to the surface"))
     return V
 
 
@@ -383,21 +384,27 @@ def _snap_to_tips(mesh, V, faces, on_boundary, reach, defect):
     return _moved_unless_spoilt(mesh, V, faces, target, moving)
 
 
-def _polygon_sags(mesh, V, faces, centroid_sag):
+def _polygon_sags(mesh, V, faces, centroid_sag, checkpoint=lambda: None):
     """(p, 3) float64 the sag of every polygon (V (n, 3), faces) under the input surface:
     the signed offsets along its normal from the surface of its corners (0: they lie on
     it), of its centroid (``centroid_sag`` (p, 3), centroid minus nearest input point)
     and of the input vertices nearest to it (polygon minus vertex; those whose normal is
     within 60 degrees of its own) span [lo, hi]; the sag is (lo + hi) along its normal.
     Where the input is as coarse as the output its vertices, not the centroids, are
-    where it strays farthest from the polygons."""
+    where it strays farthest from the polygons. ``checkpoint()`` is called between
+    batches of ``_SEARCH_BATCH`` input vertices."""
     fans, owner = polygon_fans(V, faces)
     P = V[fans.F]
     normals = np.zeros((len(faces), 3))
     np.add.at(normals, owner, np.cross(P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]))
     normals /= np.maximum(np.linalg.norm(normals, axis=1), 1e-300)[:, None]
     used = mesh.is_referenced
-    triangle, foot = closest_faces_and_points(fans, mesh.V[used])
+    points = mesh.V[used]
+    triangle, foot = np.zeros(len(points), dtype=np.int64), np.zeros_like(points)
+    for start in range(0, len(points), _SEARCH_BATCH):
+        batch = slice(start, start + _SEARCH_BATCH)
+        triangle[batch], foot[batch] = closest_faces_and_points(fans, points[batch])
+        checkpoint()
     polygon = owner[triangle]
     facing = np.einsum("ij,ij->i", mesh.vertex_normals[used], normals[polygon]) > 0.5
     polygon = polygon[facing]
@@ -409,7 +416,10 @@ def _polygon_sags(mesh, V, faces, centroid_sag):
     return (hi + lo)[:, None] * normals
 
 
-def _fit_to_surface(mesh, V, faces, held, boundary_edges, to_input_vertices=True):
+_SEARCH_BATCH = 100_000  # input vertices looked up at a time, the progress called in between
+
+
+def _fit_to_surface(mesh, V, faces, held, boundary_edges, to_input_vertices=True, checkpoint=lambda: None):
     """(n, 3) float64 vertices moved off the input surface so that the polygons follow it
     as closely in their middles as at their corners: every vertex moves against half the
     mean sag of the polygons around it (:func:`_polygon_sags`; of their centroids
@@ -420,7 +430,8 @@ def _fit_to_surface(mesh, V, faces, held, boundary_edges, to_input_vertices=True
     boundary edges ((b, 2) int64) do the same with the input's boundary: they move against
     half the mean offset of their edges' midpoints from it, so that the edges straddle a
     curved boundary instead of cutting inside it. ``held`` (n,) bool vertices stay; moves
-    that turn a polygon over are taken back."""
+    that turn a polygon over are taken back. ``checkpoint()`` is called between the
+    steps."""
     if not len(faces):
         return V
     ids = np.concatenate([np.asarray(f, dtype=np.int64) for f in faces])
@@ -430,7 +441,7 @@ def _fit_to_surface(mesh, V, faces, held, boundary_edges, to_input_vertices=True
     centroids /= np.bincount(owner, minlength=len(faces))[:, None]
     sag = centroids - closest_points(mesh, centroids)
     if to_input_vertices:
-        sag = _polygon_sags(mesh, V, faces, sag)
+        sag = _polygon_sags(mesh, V, faces, sag, checkpoint)
     offset = np.zeros_like(V)
     np.add.at(offset, ids, sag[owner])
     fitted = V - 0.5 * offset / np.maximum(np.bincount(ids, minlength=len(V)), 1)[:, None]

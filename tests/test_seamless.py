@@ -95,6 +95,27 @@ def test_rounding_singularities_puts_them_on_integer_points():
     assert seam_residuals(res, field)[0] < 1e-9
 
 
+def test_rounding_reports_its_progress_and_stops_on_cancel():
+    field = core.principal_matching(load_field("bumpy.rawfield"))
+    integrator = core.SeamlessIntegrator(field, 15 / field.bundle.mesh.bounding_box_diagonal,
+                                         round_singularities=True, injective=True)
+    calls = []
+    integrator.integrate(progress=lambda fraction, text: calls.append((fraction, text)))
+    rounding = [f for f, text in calls if text == "rounding to integers"]
+    assert len(rounding) >= 3 and rounding == sorted(rounding) and 0 <= rounding[0] and rounding[-1] <= 0.5
+    assert all(f >= rounding[-1] for f, text in calls if text != "rounding to integers")  # the untangling's
+
+    class Cancelled(Exception):
+        pass
+
+    def cancel(fraction, text):
+        if text == "rounding to integers" and fraction > 0.01:
+            raise Cancelled
+
+    with pytest.raises(Cancelled):
+        integrator.integrate(progress=cancel)
+
+
 @pytest.mark.parametrize("target", [400, 600, 1000])
 @pytest.mark.parametrize("rounding", ["batch", "greedy"])
 def test_coupled_singular_values_are_all_rounded(target, rounding):
