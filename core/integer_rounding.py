@@ -20,6 +20,9 @@ from .errors import SingularSystemError
 from .linear_solvers import ConstrainedSolver, regularizer
 
 _REROUNDINGS = 8  # second roundings tried at most
+# the residual a trial solve is refined to, relative to its terms (about 1e-10 in the
+# values: ten times inside the guards' 1e-9); the rounded solution is refined to 1e-13
+_TRIAL_TOLERANCE = 1e-11
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,6 +151,9 @@ class IntegerRounding:
         for stage, candidates in enumerate(stages):
             self._round_stage(candidates, rounding, last=stage == len(stages) - 1)
             self._settled += len(candidates)
+        if self.fixed_cols:
+            self.x = self.system.solve(self.fixed_cols, self.fixed_vals)
+            self.solves += 1
         return self.x, self.solves, self.unroundable, self.fixed_cols
 
     def _collide_when_determined(self):
@@ -198,7 +204,7 @@ class IntegerRounding:
             return False
         self.fixed_cols.extend(new_cols)
         self.fixed_vals.extend(new_vals)
-        trial = self.system.solve(self.fixed_cols, self.fixed_vals)
+        trial = self.system.solve(self.fixed_cols, self.fixed_vals, _TRIAL_TOLERANCE)
         self.solves += 1
         # contradicting choices show up as violated seam conditions as much as fixed values
         if self.system.violation(trial, self.fixed_cols, self.fixed_vals) < 1e-8 and not (
@@ -314,14 +320,15 @@ class SeamSystem:
         self.solver = ConstrainedSolver(A_z, sp.csr_matrix((0, A_z.shape[0])), basis.T @ b, np.zeros(0),
                                         regularizer(A_z), fixing=basis)
 
-    def solve(self, fixed_cols=(), fixed_vals=()):
+    def solve(self, fixed_cols=(), fixed_vals=(), tolerance=1e-13):
+        """x with the variables ``fixed_cols`` at ``fixed_vals`` (see :meth:`ConstrainedSolver.solve`)."""
         if self.basis is None:
-            return self.solver.solve(fixed_cols, fixed_vals)
+            return self.solver.solve(fixed_cols, fixed_vals, tolerance)
         try:
-            return self.basis @ self.solver.solve(fixed_cols, fixed_vals)
+            return self.basis @ self.solver.solve(fixed_cols, fixed_vals, tolerance)
         except SingularSystemError:  # the reduced system: the constrained one may not be
             self.basis, self.solver = None, self._constrained()
-            return self.solver.solve(fixed_cols, fixed_vals)
+            return self.solver.solve(fixed_cols, fixed_vals, tolerance)
 
     def rewind(self):
         """Forget the values fixed since the first solve (see :meth:`ConstrainedSolver.rewind`)."""

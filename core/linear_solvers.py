@@ -317,7 +317,10 @@ class ConstrainedSolver:
         self._cholesky = (list(cols[:whole]), L[:whole, :whole])
         return lambda r: solve_triangular(L, solve_triangular(L, r, lower=True), lower=True, trans="T")
 
-    def solve(self, fixed_cols=(), fixed_vals=()):
+    def solve(self, fixed_cols=(), fixed_vals=(), tolerance=1e-13):
+        """The solution with ``fixed_cols`` at ``fixed_vals``, refined to a residual of
+        ``tolerance`` relative to the size of its terms (a looser one saves a refinement
+        step where the first solution is close: trial solutions)."""
         fixed_cols, fixed_vals = list(fixed_cols), list(fixed_vals)
         nb = len(self._base) if self._base is not None else 0
         if self._base is None or fixed_cols[:nb] != self._base or len(fixed_cols) - nb > self._most_pending():
@@ -325,7 +328,7 @@ class ConstrainedSolver:
         elif nb and not np.array_equal(self._rhs[self.n + self.m - nb:], fixed_vals[:nb]):
             self._rhs[self.n + self.m - nb:] = fixed_vals[:nb]
             self._rhs_solution = None
-        z, converged = self._refined(fixed_cols, fixed_vals)
+        z, converged = self._refined(fixed_cols, fixed_vals, tolerance)
         scale = max(1.0, np.abs(self._rhs).max(), np.abs(fixed_vals).max(initial=0))
         if (not converged and len(fixed_cols) > len(self._base)
                 and self.violation(z, fixed_cols, fixed_vals) < 1e-6 * scale):
@@ -333,7 +336,7 @@ class ConstrainedSolver:
             # take them all into the factorized base instead (a far-off result means
             # contradicting constraints instead, which no factorization reconciles)
             self._factor(fixed_cols, fixed_vals)
-            z, _ = self._refined(fixed_cols, fixed_vals)
+            z, _ = self._refined(fixed_cols, fixed_vals, tolerance)
         return z
 
     def _most_pending(self):
@@ -348,7 +351,7 @@ class ConstrainedSolver:
             worst = max(worst, np.abs(self.fixing[list(fixed_cols)] @ z - np.asarray(fixed_vals, dtype=float)).max())
         return float(worst)
 
-    def _refined(self, fixed_cols, fixed_vals):
+    def _refined(self, fixed_cols, fixed_vals, tolerance):
         nb = len(self._base)
         cols = fixed_cols[nb:]
         vals = np.asarray(fixed_vals[nb:], dtype=float)
@@ -378,7 +381,7 @@ class ConstrainedSolver:
             residual = max(np.abs(r1).max(), np.abs(r2).max(initial=0))
             # the residual of K z is computed no better than to the size of its terms
             terms = max(scale, (self._true_abs @ np.abs(z)).max())
-            if np.abs(r1).max() <= 1e-13 * terms and np.abs(r2).max(initial=0) <= 1e-13 * scale:
+            if np.abs(r1).max() <= tolerance * terms and np.abs(r2).max(initial=0) <= tolerance * scale:
                 converged = True
                 break
             if residual > 0.5 * previous:

@@ -119,3 +119,32 @@ def test_past_a_thousand_fixed_values_a_factorization_of_a_alone_is_kept():
         x = solver.solve(cols, values[cols])
     assert solver._base == []  # still the first factorization, of A alone
     np.testing.assert_allclose(x, eliminated(A, b, cols, values[cols]), atol=1e-8, rtol=0)
+
+
+def test_a_looser_tolerance_spares_refinement_and_stays_within_it():
+    """Trial solves of the rounding ask for 1e-11: on a system the first Schur solution
+    leaves at about 1e-12 they skip the refinement step the default 1e-13 takes, and stay
+    within 1e-11 of the exact solution (relative to its size)."""
+    A, b = graph_laplacian_system("bumpy.off")
+    n = A.shape[0]
+    cols = np.random.default_rng(7).permutation(n)[:300].tolist()
+    vals = np.random.default_rng(8).integers(-5, 6, 300).astype(float)
+    exact = eliminated(A, b, cols, vals)
+    found = {}
+    for tolerance in (1e-13, 1e-11):
+        solver = ConstrainedSolver(A, sp.csr_matrix((0, n)), b, np.zeros(0), 1e-12)
+        solver.solve()
+        lu = solver._lu
+        calls = []
+
+        class Counting:
+            def solve(self, r):
+                calls.append(1)
+                return lu.solve(r)
+
+        solver._lu = Counting()
+        x = solver.solve(cols, vals, tolerance)
+        found[tolerance] = len(calls)
+        assert np.abs(x - exact).max() <= 1e-11 * np.abs(exact).max()
+        assert np.abs(x[cols] - vals).max() <= 1e-11 * np.abs(vals).max()
+    assert found[1e-11] < found[1e-13]
