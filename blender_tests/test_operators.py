@@ -1176,3 +1176,45 @@ def test_the_edit_tool_drags_prescribed_singularities_from_vertex_to_vertex(exte
     ob.data.attributes["directional_prescribed"].data.foreach_get("value", prescribed)
     assert prescribed[neighbour] == 2 and prescribed[start] == 0
     assert tool.singular.factorizations <= 2
+
+
+def test_quad_remesh_presets_are_installed_applied_and_saved(extension):
+    """The built-in presets land in the user's preset folder, apply through Blender's own
+    preset operator, and the user's settings save as a preset of their own that restores
+    them; a preset holds the style of the quads, not their count."""
+    presets = extension.directional_addon.presets
+    folder = presets.preset_folder()
+    assert folder and os.path.realpath(folder).startswith(os.path.realpath(USER_DIR))
+    files = sorted(os.listdir(folder))
+    assert files == ["hard_surface.py", "organic.py", "scan.py"]
+    settings = bpy.context.scene.directional
+    settings.remesh_target_faces = 1234
+    menu = "DIRECTIONAL_PT_remesh_presets"
+    assert bpy.ops.script.execute_preset(filepath=os.path.join(folder, "hard_surface.py"),
+                                         menu_idname=menu) == {'FINISHED'}
+    assert settings.remesh_use_sharp and not settings.remesh_relax_field
+    assert math.isclose(settings.remesh_sharp_angle, math.radians(30), abs_tol=1e-6)
+    assert bpy.ops.script.execute_preset(filepath=os.path.join(folder, "scan.py"), menu_idname=menu) == {'FINISHED'}
+    assert settings.remesh_repair_mesh and not settings.remesh_use_sharp and settings.remesh_relax_field
+    # every preset sets every setting it holds: the angle Hard Surface changed is back to its default
+    default = bpy.types.Scene.bl_rna.properties["directional"].fixed_type.properties["remesh_sharp_angle"].default
+    assert math.isclose(settings.remesh_sharp_angle, default, abs_tol=1e-6)
+    assert settings.remesh_target_faces == 1234
+    # the user's own
+    settings.remesh_adaptive, settings.remesh_tolerance, settings.symmetry = 0.7, 2.5, 'Y'
+    assert bpy.ops.directional.remesh_preset_add(name="My Sculpts") == {'FINISHED'}
+    (added,) = set(os.listdir(folder)) - set(files)
+    assert added.lower() == "my_sculpts.py"
+    mine = os.path.join(folder, added)
+    bpy.ops.script.execute_preset(filepath=os.path.join(folder, "organic.py"), menu_idname=menu)
+    assert settings.remesh_adaptive == pytest.approx(0.2) and settings.symmetry == 'NONE'
+    bpy.ops.script.execute_preset(filepath=mine, menu_idname=menu)
+    assert settings.remesh_adaptive == pytest.approx(0.7) and settings.remesh_tolerance == pytest.approx(2.5)
+    assert settings.symmetry == 'Y'
+    # written again at the next start, the built-in ones leave the user's changes alone
+    with open(os.path.join(folder, "organic.py"), "a") as file:
+        file.write("settings.remesh_adaptive = 0.5\n")
+    presets.install_built_in_presets()
+    bpy.ops.script.execute_preset(filepath=os.path.join(folder, "organic.py"), menu_idname=menu)
+    assert settings.remesh_adaptive == pytest.approx(0.5)
+    os.remove(mine)

@@ -1,17 +1,17 @@
 """Directional Fields for Blender: the Blender layer over ``core``.
 
 Only registers; the work is in ``operators`` (what runs), ``panels`` (the sidebar
-tab), ``properties`` (scene settings), ``mesh_data`` (mesh and field arrays) and
-``results`` (writers of Blender data).
+tab), ``properties`` (scene settings), ``presets`` (Quad Remesh presets), ``mesh_data``
+(mesh and field arrays) and ``results`` (writers of Blender data).
 """
 
 import os
 import re
 import sys
 
-from . import operators, panels, properties
+from . import operators, panels, presets, properties
 
-_modules = (properties, operators, panels)
+_modules = (properties, presets, operators, panels)
 _WHEELS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "wheels")
 
 

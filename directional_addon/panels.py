@@ -4,7 +4,7 @@ Object menu."""
 
 import bpy
 
-from . import mesh_data
+from . import mesh_data, presets
 from .properties import DESIGN_SETTINGS, REMESH_SETTINGS
 
 
@@ -119,6 +119,9 @@ class VIEW3D_PT_directional_parameterize(_DirectionalPanel, bpy.types.Panel):
 class VIEW3D_PT_directional_remesh(_DirectionalPanel, bpy.types.Panel):
     bl_label = "Quad Remesh"
     bl_order = 0
+
+    def draw_header_preset(self, context):
+        presets.DIRECTIONAL_PT_remesh_presets.draw_panel_header(self.layout)
 
     def draw(self, context):
         settings = context.scene.directional
