@@ -268,7 +268,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
             sharp_angle=sharp_angle, curvature_weight=curvature_weight, adaptive=adaptive,
             chord_tolerance=chord_tolerance, fit_surface=fit_surface, injective=injective, relax_field=relax_field,
             progress=progress, tuning=tuning), feature_edges, guide_faces, guide_directions)
-    whole = progress or (lambda fraction, text: None)
+    whole = _never_back(progress) if progress is not None else (lambda fraction, text: None)
     proxy_faces = max(tuning.proxy_faces_per_quad * target_faces, tuning.proxy_min_faces)
     simplify = mesh.n_faces > 2 * proxy_faces
     report = whole  # the stages on the surface meshed
@@ -382,6 +382,19 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if check.problems:
         message += " The result is not a valid surface of the input's shape: " + "; ".join(check.problems) + "."
     return QuadRemesh(V, faces, pure_quad and check.valid, check.valid, message, int(len(field.sing_indices)), times)
+
+
+def _never_back(progress):
+    """``progress`` (callable(fraction, text)) passed a fraction that never falls below the
+    last one (a stage that starts again, such as a second integration, holds the bar)."""
+    last = 0.0
+
+    def report(fraction, text):
+        nonlocal last
+        last = max(last, fraction)
+        progress(last, text)
+
+    return report
 
 
 def _mirrored_remesh(mesh, target_faces, symmetry, options, feature_edges, guide_faces, guide_directions):

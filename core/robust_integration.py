@@ -90,7 +90,7 @@ def robust_seamless_integration(field, scale=1.0, round_singularities=False, bou
     round_singularities, boundary_isolines, injective : bool
         As in :class:`SeamlessIntegrator`.
     progress : callable(fraction, text), optional
-        Called during untangling.
+        Called while setting up, rounding and untangling (see :class:`SeamlessIntegrator`).
     **options
         The other settings of :class:`SeamlessIntegrator` (``integral``, ``reduction``,
         ``groups``, ``lengths``, ``density``) and ``reround`` of its ``integrate``.
@@ -114,7 +114,7 @@ def robust_seamless_integration(field, scale=1.0, round_singularities=False, bou
     for singular, on_isolines in settings:
         try:
             integrator = SeamlessIntegrator(field, scale, round_singularities=singular, injective=injective,
-                                            boundary_isolines=on_isolines, **options)
+                                            boundary_isolines=on_isolines, progress=progress, **options)
         except DirectionalError as failure:
             error = failure
             continue

@@ -23,7 +23,7 @@ Example: fully seamless: the torus' translations across the cut are integers
 True
 """
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import dataclass
 
 import numpy as np
@@ -278,6 +278,9 @@ class SeamlessIntegrator:
     stiffness : float
         With ``injective``: the weight, against 1 elsewhere, of the faces near cones whose
         fans turn by the wrong angle after rounding (1: no stiffer disc).
+    progress : callable(fraction, text), optional
+        Called between the steps of setting up (and while the first solve factorizes);
+        an exception it raises stops it.
 
     Attributes
     ----------
@@ -288,7 +291,9 @@ class SeamlessIntegrator:
     """
 
     def __init__(self, field, scale=1.0, integral=True, round_singularities=False, reduction=None, groups=None,
-                 lengths=False, density=None, injective=False, boundary_isolines=False, stiffness=100.0):
+                 lengths=False, density=None, injective=False, boundary_isolines=False, stiffness=100.0,
+                 progress=None):
+        report = (lambda: progress(0.0, "setting up the integration")) if progress is not None else (lambda: None)
         bundle = field.bundle
         if bundle.element_kind != "face":
             raise UnsupportedError("Seamless integration needs a face-based field.")
@@ -308,6 +313,7 @@ class SeamlessIntegrator:
             keep = np.zeros(mesh.n_edges, dtype=bool)
             keep[bundle.inner_edges[groups.internal]] = True
         cut = cut_mesh_with_singularities(mesh, matched.sing_local_cycles, keep)
+        report()
         combed, seams = combing(matched, tree=cut.dual_tree[bundle.inner_edges])
         if not np.all(cut.cut_edges[bundle.inner_edges[seams]]):
             raise FieldError("Internal error: a seam of the combed field lies off the cut.")
@@ -329,6 +335,7 @@ class SeamlessIntegrator:
         self.conditions, self.gauge, self.boundary = conditions, gauge, boundary
         A_full, b_full, _ = self._fitting(bundle.masses)
 
+        report()
         basis = seam_basis(conditions)
         boundary_vars = np.unique(np.r_[boundary[:, 0], boundary[:, 1]] * n + np.r_[boundary[:, 2], boundary[:, 2]])
         on_grid = np.asarray(matched.sing_local_cycles if round_singularities else [], dtype=np.int64)
@@ -340,11 +347,17 @@ class SeamlessIntegrator:
             system = SeamSystem(A_full, base_C, b_full, basis)
             return system, system.solve()
 
-        with ThreadPoolExecutor(max_workers=1) as pool:
+        pool = ThreadPoolExecutor(max_workers=1)
+        try:
             # the factorization releases the GIL: the rounding's lattice is built meanwhile
             first_solve = pool.submit(solved)
+            report()
             lattice = self._lattice_for(on_grid) if integral else None
+            while wait([first_solve], timeout=0.25).not_done:
+                report()
             system, x = first_solve.result()
+        finally:  # a cancel does not wait for the factorization
+            pool.shutdown(wait=False, cancel_futures=True)
         singular_vars = np.zeros(0, dtype=np.int64)
         stages, apart, pinned, sides = [], None, None, None
         if integral:
@@ -549,15 +562,17 @@ def seamless_integration(field, scale=1.0, integral=True, round_singularities=Fa
     ----------
     field, scale, integral, round_singularities, reduction, groups, lengths, density, injective, boundary_isolines
         As for :class:`SeamlessIntegrator`.
-    rounding, reround, progress
+    rounding, reround
         As for :meth:`SeamlessIntegrator.integrate`.
+    progress
+        As for :class:`SeamlessIntegrator` and its ``integrate``.
 
     Returns
     -------
     SeamlessIntegration
     """
     integrator = SeamlessIntegrator(field, scale, integral, round_singularities, reduction, groups, lengths, density,
-                                    injective, boundary_isolines)
+                                    injective, boundary_isolines, progress=progress)
     return integrator.integrate(rounding, reround, progress)
 
 

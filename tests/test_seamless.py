@@ -95,12 +95,16 @@ def test_rounding_singularities_puts_them_on_integer_points():
     assert seam_residuals(res, field)[0] < 1e-9
 
 
-def test_rounding_reports_its_progress_and_stops_on_cancel():
+def test_setting_up_and_rounding_report_their_progress_and_stop_on_cancel():
     field = core.principal_matching(load_field("bumpy.rawfield"))
     integrator = core.SeamlessIntegrator(field, 15 / field.bundle.mesh.bounding_box_diagonal,
                                          round_singularities=True, injective=True)
     calls = []
     integrator.integrate(progress=lambda fraction, text: calls.append((fraction, text)))
+    setting_up = []
+    core.SeamlessIntegrator(field, 15 / field.bundle.mesh.bounding_box_diagonal, round_singularities=True,
+                            progress=lambda fraction, text: setting_up.append(text))
+    assert len(setting_up) >= 3 and set(setting_up) == {"setting up the integration"}
     rounding = [f for f, text in calls if text == "rounding to integers"]
     assert len(rounding) >= 3 and rounding == sorted(rounding) and 0 <= rounding[0] and rounding[-1] <= 0.5
     assert all(f >= rounding[-1] for f, text in calls if text != "rounding to integers")  # the untangling's
