@@ -267,7 +267,7 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
         return _mirrored_remesh(mesh, target_faces, symmetry, dict(
             sharp_angle=sharp_angle, curvature_weight=curvature_weight, adaptive=adaptive,
             chord_tolerance=chord_tolerance, fit_surface=fit_surface, injective=injective, relax_field=relax_field,
-            progress=progress, tuning=tuning), feature_edges, guide_faces, guide_directions)
+            progress=progress and _never_back(progress), tuning=tuning), feature_edges, guide_faces, guide_directions)
     whole = _never_back(progress) if progress is not None else (lambda fraction, text: None)
     proxy_faces = max(tuning.proxy_faces_per_quad * target_faces, tuning.proxy_min_faces)
     simplify = mesh.n_faces > 2 * proxy_faces
