@@ -128,6 +128,9 @@ def test_quad_remesh_comes_first_and_is_in_the_object_menu(extension):
     operator_settings = {p.identifier for p in bpy.ops.directional.quad_remesh.get_rna_type().properties} - {"rna_type"}
     assert set(vars(button)) - {"idname"} == operator_settings
     assert {"remesh_target_faces", "symmetry", "remesh_use_sharp", "remesh_hide_original"} <= set(layout.shown)
+    header = SimpleNamespace(popovers=[], popover=lambda **kwargs: header.popovers.append(kwargs))
+    panels.VIEW3D_PT_directional_remesh.draw_header_preset(SimpleNamespace(layout=header), bpy.context)
+    assert [p["panel"] for p in header.popovers] == ["DIRECTIONAL_PT_remesh_presets"]  # the preset button
     advanced = _RecordingLayout()
     panels.VIEW3D_PT_directional_remesh_advanced.draw(SimpleNamespace(layout=advanced), bpy.context)
     assert advanced.shown and not advanced.buttons

@@ -95,3 +95,11 @@ def test_a_symmetric_remesh_is_exactly_symmetric_and_as_good(name, normal, targe
     valence = np.bincount(np.concatenate(mirrored.faces), minlength=len(mirrored.V))
     assert np.all(valence[np.abs(mirrored.V @ normal) < 1e-12] == 4)
     assert abs(len(mirrored.faces) - target) < 0.25 * target
+
+
+def test_symmetry_combines_with_curvature_alignment():
+    """Refused while symmetry made only the field symmetric; the mirrored half takes it."""
+    mesh = load_mesh("bumpy.off")
+    result = core.quad_remesh(mesh, 800, curvature_weight=1.0, symmetry=([0, 0, 0], [1, 0, 0]))
+    assert result.valid, result.message
+    _assert_mirror_symmetric(result.V, result.faces, [1, 0, 0])
