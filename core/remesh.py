@@ -263,6 +263,8 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if not np.isfinite(target) or target < 4:
         raise SettingsError(f"Ask for at least 4 faces (got {target_faces!r}).")
     target_faces = int(target)
+    feature_edges, guide_faces, guide_directions = _checked_guides(mesh, feature_edges, guide_faces,
+                                                                   guide_directions)
     if symmetry is not None:
         return _mirrored_remesh(mesh, target_faces, symmetry, dict(
             sharp_angle=sharp_angle, curvature_weight=curvature_weight, adaptive=adaptive,
@@ -382,6 +384,31 @@ def quad_remesh(mesh, target_faces, sharp_angle=np.radians(40), align_boundary=T
     if check.problems:
         message += " The result is not a valid surface of the input's shape: " + "; ".join(check.problems) + "."
     return QuadRemesh(V, faces, pure_quad and check.valid, check.valid, message, int(len(field.sing_indices)), times)
+
+
+def _checked_guides(mesh, feature_edges, guide_faces, guide_directions):
+    """``feature_edges`` as (nE,) bool, ``guide_faces`` as (k,) int64 and
+    ``guide_directions`` as (k, 3) float64 (None where not given), or a SettingsError
+    saying which does not fit the mesh."""
+    if feature_edges is not None:
+        feature_edges = np.asarray(feature_edges)
+        if feature_edges.shape != (mesh.n_edges,):
+            raise SettingsError(f"feature_edges must mark each of the mesh's {mesh.n_edges} edges, "
+                                f"got shape {feature_edges.shape}.")
+        feature_edges = feature_edges.astype(bool)
+    if guide_faces is None:
+        return feature_edges, None, None
+    faces = np.asarray(guide_faces)
+    directions = np.asarray(guide_directions if guide_directions is not None else [], dtype=np.float64)
+    if faces.ndim != 1 or (faces.size and not np.issubdtype(faces.dtype, np.integer)):
+        raise SettingsError(f"guide_faces must be a list of face indices, got {faces.dtype} of shape {faces.shape}.")
+    outside = faces[(faces < 0) | (faces >= mesh.n_faces)]
+    if outside.size:
+        raise SettingsError(f"guide_faces {outside[:5].tolist()} are not faces of this mesh of {mesh.n_faces}.")
+    if directions.shape != (faces.size, 3) or not np.isfinite(directions).all():
+        raise SettingsError(f"guide_directions must be one finite 3D direction per guide face ({faces.size}, 3), "
+                            f"got shape {directions.shape}.")
+    return feature_edges, faces.astype(np.int64), directions
 
 
 def _never_back(progress):

@@ -236,3 +236,17 @@ def test_every_part_is_remeshed_however_small():
     inputs = [mesh.V[mesh.vertex_component == c].mean(axis=0) for c in range(3)]
     assert max(min(np.linalg.norm(c - i) for c in centers) for i in inputs) < 0.05 * torus.bounding_box_diagonal
     assert "Part 1 of the input (1152 triangles) was remeshed on its own" in result.message
+
+
+@pytest.mark.parametrize("symmetry", [None, ([0, 0, 0], [1, 0, 0])])
+@pytest.mark.parametrize("guides, says", [
+    (dict(guide_faces=[10 ** 6], guide_directions=[[1, 0, 0]]), "not faces of this mesh"),
+    (dict(guide_faces=[0, 1], guide_directions=[[1, 0, 0]]), "one finite 3D direction per guide face"),
+    (dict(guide_faces=[0.5], guide_directions=[[1, 0, 0]]), "list of face indices"),
+    (dict(feature_edges=np.zeros(5, bool)), "each of the mesh's"),
+])
+def test_guides_that_do_not_fit_the_mesh_are_refused_by_name(symmetry, guides, says):
+    from conftest import load_mesh
+
+    with pytest.raises(core.SettingsError, match=says):
+        core.quad_remesh(load_mesh("bumpy.off"), 300, symmetry=symmetry, **guides)
